@@ -1,0 +1,92 @@
+"""Static equilibrium ``G(q) = S τ + Σ Jᵀ λ`` and its analytical derivative (§2).
+
+The static residual over all nv rows is::
+
+    r(q, λ) = G(q) − Σ_plane J^L_c(q)ᵀ λ_c − Σ_point J^W_c,lin(q)ᵀ C_c λ_c
+
+with plane wrenches local to the contact frame and point forces in their world-fixed contact
+frame ``C_c``. Its 6 base rows vanish at equilibrium; its joint rows are the joint torques.
+
+``computeStaticTorqueDerivatives`` differentiates it with every wrench held fixed in its
+*local* frame. That is right for planes; point forces are fixed in the *world*, which adds
+``J^L_linᵀ [f_L]× J^L_ang`` to ``∂(J^W_linᵀ f_W)/∂q``. Since ``r`` contains ``−Jᵀ f``, that term
+is *subtracted* (checked by finite differences: the other sign is off by ~165 on Talos).
+Derivatives are taken in the tangent space: ``∂/∂q`` means w.r.t. ``δ`` in ``q ⊕ δ``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.contact import EffectorState
+
+
+def skew(u: np.ndarray) -> np.ndarray:
+    """The matrix ``[u]×`` with ``[u]× w = u × w``."""
+    return np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+
+
+class ExternalForces:
+    """A reusable ``fext`` vector: one ``pin.Force`` per joint, in that joint's local frame.
+
+    Contact wrenches act *on* the robot. A plane wrench ``[f; τ]`` is local to its frame; a
+    point force ``C λ`` is in the world and is rotated into the frame before being moved to
+    the parent joint with the frame placement.
+    """
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model = model
+        self.fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            self.fext.append(pin.Force.Zero())
+        self._touched: set[int] = set()
+
+    def clear(self) -> None:
+        for joint in self._touched:
+            self.fext[joint] = pin.Force.Zero()
+        self._touched.clear()
+
+    def add_local(self, frame_id: int, force: np.ndarray, torque: np.ndarray) -> None:
+        """Add a wrench expressed in the frame ``frame_id`` at its origin."""
+        frame = self.model.frames[frame_id]
+        joint = frame.parentJoint
+        self.fext[joint] = self.fext[joint] + frame.placement.act(pin.Force(force, torque))
+        self._touched.add(joint)
+
+    def set_contacts(self, data: pin.Data, contacts: list[EffectorState]) -> None:
+        """Load the state wrenches of ``contacts``; frame placements in ``data`` must be current."""
+        self.clear()
+        for contact in contacts:
+            if contact.is_plane:
+                self.add_local(contact.frame_id, contact.wrench[:3], contact.wrench[3:])
+            else:
+                rotation = data.oMf[contact.frame_id].rotation
+                self.add_local(contact.frame_id, rotation.T @ (contact.contact_rotation @ contact.wrench), np.zeros(3))
+
+
+def static_residual(
+    model: pin.Model, data: pin.Data, q: np.ndarray, fext: ExternalForces
+) -> np.ndarray:
+    """``r(q, λ) = G(q) − Σ Jᵀ λ`` (nv) for the wrenches loaded in ``fext``."""
+    return pin.computeStaticTorque(model, data, q, fext.fext).copy()
+
+
+def static_residual_derivative(
+    model: pin.Model,
+    data: pin.Data,
+    q: np.ndarray,
+    fext: ExternalForces,
+    points: list[tuple[np.ndarray, np.ndarray]],
+) -> np.ndarray:
+    """``D = ∂r/∂q`` (nv x nv) at fixed state wrenches.
+
+    Args:
+        points: for each enabled point contact, ``(J^W, f_W)``: its LOCAL_WORLD_ALIGNED frame
+            Jacobian (6 x nv, rows [linear; angular]) and its world force.
+    """
+    derivative = pin.computeStaticTorqueDerivatives(model, data, q, fext.fext).copy()
+    for jacobian, force in points:
+        # -d(J^W_linᵀ f_W)/dq = [local-fixed part, in D0] − J^W_linᵀ [f_W]× J^W_ang
+        derivative -= jacobian[:3].T @ (skew(force) @ jacobian[3:])
+    return derivative

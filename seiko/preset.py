@@ -1,0 +1,293 @@
+"""Robot presets: everything SEIKO needs to know about a robot, as TOML data.
+
+A preset names the model (URDF/SRDF, base type, locked joints, extra frames, default posture),
+the limit factors, the QP weights and the effectors. Effectors have robot-independent names
+(``left_foot``, ``right_hand``, ``lf_foot``...) mapped to model frames, with their contact
+model (``plane`` or ``point``), friction, sizes, force bounds and task weights.
+
+Presets shipped with the package live in ``seiko/presets/<name>.toml``; ``load_preset`` also
+accepts a path to a user file. Unknown keys are errors: a typo must never be silently ignored.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+from seiko.robot import FrameSpec, LimitSpec, Robot, resolve_uri
+
+ContactKind = Literal["plane", "point"]
+
+PRESET_DIR = "presets"
+
+
+class PresetError(ValueError):
+    """A preset file is malformed; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class EffectorSpec:
+    """One effector: a frame that can be tracked as a pose or used as a contact.
+
+    Plane contacts carry a 6D wrench ``[f; tau]`` in the local frame (normal = local +z,
+    centre of pressure measured from the frame origin). Point contacts carry a 3D force in a
+    world-fixed contact frame whose z axis is the surface normal: ``normal`` (world) when
+    given, else the frame's own z axis at the moment the contact is enabled.
+    """
+
+    name: str
+    frame: str
+    contact: ContactKind
+    enabled: bool = False
+    friction: float = 0.6
+    cop_half_size: tuple[float, float] = (0.04, 0.03)  # m, x and y (planes)
+    normal_force: tuple[float, float] = (10.0, 150.0)  # N, desired [min, max]
+    force_rate: float = 10.0  # N/s, per component
+    torque_rate: float = 2.4  # Nm/s, per component (planes)
+    weight_position: float = 5e3
+    weight_orientation: float = 1e2
+    clamp_position: float = 0.04  # m, norm clamp of the pose error per step
+    clamp_orientation: float = math.radians(10.0)  # rad
+    weight_wrench: float = 0.005  # enabled, times the normalization vector
+    weight_wrench_disabling: float = 1e4
+    weight_push: float = 1e4
+    normal: tuple[float, float, float] | None = None  # world contact normal (points)
+
+    @property
+    def is_plane(self) -> bool:
+        return self.contact == "plane"
+
+    @property
+    def wrench_size(self) -> int:
+        return 6 if self.is_plane else 3
+
+
+@dataclass(frozen=True)
+class Weights:
+    """QP cost weights shared by all joints (seiko_algorithm.md §3.2, §5.1)."""
+
+    posture: float = 10.0
+    velocity: float = 1000.0
+    torque: float = 2e-5
+    torque_per_joint: dict[str, float] = field(default_factory=dict)
+    posture_clamp: float = math.radians(10.0)  # rad, per joint
+    momentum_linear: float = 1e-6
+    momentum_angular: float = 1e-6
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A robot preset. ``robot()`` builds the Pinocchio model it describes."""
+
+    name: str
+    description: str
+    urdf: str
+    srdf: str | None
+    floating_base: bool
+    posture: str | dict[str, float] | None
+    locked_joints: tuple[str, ...]
+    frames: tuple[FrameSpec, ...]
+    limits: LimitSpec
+    weights: Weights
+    effectors: tuple[EffectorSpec, ...]
+    pose_filter: dict[str, Any]
+    force_filter: dict[str, Any]
+    source: Path | None = None
+
+    def robot(self, with_visuals: bool = False) -> Robot:
+        robot = Robot(
+            self.urdf,
+            srdf=self.srdf,
+            floating_base=self.floating_base,
+            locked_joints=self.locked_joints,
+            frames=self.frames,
+            posture=self.posture,
+            limit_spec=self.limits,
+            with_visuals=with_visuals,
+        )
+        for effector in self.effectors:
+            try:
+                robot.frame_id(effector.frame)
+            except KeyError as error:
+                raise PresetError(f"{self._where()}: effectors.{effector.name}.frame: {error}") from None
+        for joint in self.weights.torque_per_joint:
+            try:
+                robot.joint_index(joint)
+            except KeyError as error:
+                raise PresetError(f"{self._where()}: weights.torque_per_joint: {error}") from None
+        return robot
+
+    def effector(self, name: str) -> EffectorSpec:
+        for effector in self.effectors:
+            if effector.name == name:
+                return effector
+        raise KeyError(f"unknown effector {name!r}; {self.name} has {self.effector_names}")
+
+    @property
+    def effector_names(self) -> list[str]:
+        return [e.name for e in self.effectors]
+
+    def _where(self) -> str:
+        return str(self.source) if self.source else f"preset {self.name!r}"
+
+
+def available_presets() -> list[str]:
+    """Names of the presets shipped with the package."""
+    folder = resources.files("seiko") / PRESET_DIR
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_preset(name_or_path: str | Path) -> Preset:
+    """Load a shipped preset by name, or a preset file by path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.exists():
+            raise FileNotFoundError(f"no such preset file: {path}")
+        return parse_preset(path.read_text(), source=path)
+    resource = resources.files("seiko") / PRESET_DIR / f"{name_or_path}.toml"
+    if not resource.is_file():
+        raise KeyError(f"unknown preset {str(name_or_path)!r}; available: {available_presets()}")
+    return parse_preset(resource.read_text(), source=Path(str(resource)))
+
+
+def parse_preset(text: str, source: Path | None = None) -> Preset:
+    where = str(source) if source else "<preset>"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise PresetError(f"{where}: {error}") from None
+    reader = _Reader(data, where)
+    name = reader.take("name", str)
+    description = reader.take("description", str, "")
+    model = reader.table("model")
+    urdf = model.take("urdf", str)
+    srdf = model.take("srdf", str, None)
+    base = model.take("base", str, "floating")
+    if base not in ("floating", "fixed"):
+        raise PresetError(f"{where}: model.base must be 'floating' or 'fixed', not {base!r}")
+    posture_value = model.raw("posture")
+    if posture_value is not None and not isinstance(posture_value, (str, dict)):
+        raise PresetError(f"{where}: model.posture must be an SRDF state name or a table")
+    posture = dict(posture_value) if isinstance(posture_value, dict) else posture_value
+    locked = tuple(model.take("locked_joints", list, []))
+    frames = tuple(
+        FrameSpec(
+            name=f.take("name", str),
+            parent=f.take("parent", str),
+            translation=tuple(f.take("translation", list, [0.0, 0.0, 0.0])),
+            **({"rotation": tuple(map(tuple, f.take("rotation", list)))} if f.has("rotation") else {}),
+        )
+        for f in model.tables("frames")
+    )
+    model.done()
+    limits_table = reader.table("limits", optional=True)
+    limits = LimitSpec(**limits_table.dataclass_kwargs(LimitSpec)) if limits_table else LimitSpec()
+    weights_table = reader.table("weights", optional=True)
+    weights = Weights(**weights_table.dataclass_kwargs(Weights)) if weights_table else Weights()
+    defaults = reader.raw("effector_defaults") or {}
+    effectors_data = reader.raw("effectors")
+    if not isinstance(effectors_data, dict) or not effectors_data:
+        raise PresetError(f"{where}: at least one [effectors.<name>] table is required")
+    effectors = []
+    for effector_name, table in effectors_data.items():
+        merged = {**defaults, **table}
+        sub = _Reader(merged, where, prefix=f"effectors.{effector_name}.")
+        kwargs = sub.dataclass_kwargs(EffectorSpec, exclude=("name",))
+        if kwargs.get("contact") not in ("plane", "point"):
+            raise PresetError(f"{where}: effectors.{effector_name}.contact must be 'plane' or 'point'")
+        for key in ("cop_half_size", "normal_force", "normal"):
+            if key in kwargs and kwargs[key] is not None:
+                kwargs[key] = tuple(float(x) for x in kwargs[key])
+        effectors.append(EffectorSpec(name=effector_name, **kwargs))
+    pose_filter = reader.raw("pose_filter") or {}
+    force_filter = reader.raw("force_filter") or {}
+    reader.done(extra=("effector_defaults", "effectors", "pose_filter", "force_filter"))
+    return Preset(
+        name=name,
+        description=description,
+        urdf=urdf if urdf.startswith("package://") else str(resolve_uri(urdf, source.parent if source else None)),
+        srdf=srdf if (srdf is None or srdf.startswith("package://")) else str(resolve_uri(srdf, source.parent if source else None)),
+        floating_base=base == "floating",
+        posture=posture,
+        locked_joints=locked,
+        frames=frames,
+        limits=limits,
+        weights=weights,
+        effectors=tuple(effectors),
+        pose_filter=dict(pose_filter),
+        force_filter=dict(force_filter),
+        source=source,
+    )
+
+
+class _Reader:
+    """Strict access to a TOML table: every key must be consumed, types are checked."""
+
+    def __init__(self, data: dict[str, Any], where: str, prefix: str = "") -> None:
+        self._data = data
+        self._used: set[str] = set()
+        self._where = where
+        self._prefix = prefix
+
+    def has(self, key: str) -> bool:
+        return key in self._data
+
+    def raw(self, key: str) -> Any:
+        self._used.add(key)
+        return self._data.get(key)
+
+    def take(self, key: str, kind: type, default: Any = ...) -> Any:
+        self._used.add(key)
+        if key not in self._data:
+            if default is ...:
+                raise PresetError(f"{self._where}: missing required field {self._prefix}{key}")
+            return default
+        value = self._data[key]
+        if kind is float and isinstance(value, int):
+            value = float(value)
+        if not isinstance(value, kind):
+            raise PresetError(
+                f"{self._where}: {self._prefix}{key} must be {kind.__name__}, got {value!r}"
+            )
+        return value
+
+    def table(self, key: str, optional: bool = False) -> _Reader | None:
+        value = self.raw(key)
+        if value is None and optional:
+            return None
+        if not isinstance(value, dict):
+            raise PresetError(f"{self._where}: missing table [{self._prefix}{key}]")
+        return _Reader(value, self._where, prefix=f"{self._prefix}{key}.")
+
+    def tables(self, key: str) -> list[_Reader]:
+        value = self.raw(key) or []
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise PresetError(f"{self._where}: {self._prefix}{key} must be an array of tables")
+        return [_Reader(v, self._where, prefix=f"{self._prefix}{key}[{i}].") for i, v in enumerate(value)]
+
+    def dataclass_kwargs(self, cls: type, exclude: tuple[str, ...] = ()) -> dict[str, Any]:
+        """All keys of this table, checked against the fields of ``cls``."""
+        names = {f.name for f in fields(cls)} - set(exclude)
+        unknown = sorted(set(self._data) - names)
+        if unknown:
+            raise PresetError(
+                f"{self._where}: unknown field {self._prefix}{unknown[0]}; allowed: {sorted(names)}"
+            )
+        kwargs = {}
+        for f in fields(cls):
+            if f.name in self._data:
+                value = self._data[f.name]
+                if f.type in ("float",) and isinstance(value, int) and not isinstance(value, bool):
+                    value = float(value)
+                kwargs[f.name] = value
+                self._used.add(f.name)
+        return kwargs
+
+    def done(self, extra: tuple[str, ...] = ()) -> None:
+        unknown = sorted(set(self._data) - self._used - set(extra))
+        if unknown:
+            raise PresetError(f"{self._where}: unknown field {self._prefix}{unknown[0]}")

@@ -1,0 +1,423 @@
+"""One SEIKO step: the retargeting QP over joint velocities and contact-wrench rates (§1–§4).
+
+Decision variables (velocity form)::
+
+    x = [ v ∈ R^nv,  λ̇_c for each enabled contact (6 per plane, 3 per point), in effector order ]
+
+The QP is linearized around SEIKO's *own* integrated state (q, λ), not around measurements: a
+real-time-iteration SQP with one QP per control step. The current residuals enter the right-hand
+sides ("bias" terms) so that linearization drift is undone at the next step.
+
+Linearized static equilibrium (``seiko.equilibrium``), with q⁺ = q ⊕ dt·v and λ⁺ = λ + dt·λ̇::
+
+    r(q⁺, λ⁺) ≈ r0 + dt·E x,   E = [ D | −J^L_c1ᵀ | … | −J^W_ck,linᵀ C_ck | … ]
+
+whose base rows must vanish and whose joint rows are the predicted torques τ⁺ = r0_j + dt·E_j x.
+
+Costs, each ½ w ‖A x − b‖² (§3.2): centroidal momentum; joint velocity; posture
+``clamp(q_ref − q_j)/dt``; 6D pose of every free effector ``[clampNorm(p_t − p);
+clampNorm(log3(R_t Rᵀ))]/dt`` with LOCAL_WORLD_ALIGNED Jacobian rows ``[lin; ang]``;
+orientation of enabled points; joint torques ``E_j x = −r0_j/dt``; wrench regularization
+``λ̇_c = (λ_target − λ_c)/dt``.
+
+Equalities (§3.3): enabled planes keep their 6D pose, enabled points their position (first-order
+drift correction, no clamp); base equilibrium ``E_b x = −r0_b/dt`` (floating base only).
+
+Inequalities (§3.4), all on the *next* state: ``q_lo <= q_j + dt v_j <= q_hi`` and
+``|v_j| <= v_max`` merged into box bounds; ``|λ̇| <=`` rate limits as box bounds;
+``|r0_j + dt E_j x| <= τ_max``; contact stability ``M_c (λ_c + dt λ̇_c)`` within its cone.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.contact import EffectorState
+from seiko.equilibrium import ExternalForces, static_residual_derivative
+from seiko.preset import EffectorSpec, Weights
+from seiko.qp_problem import QPProblem, QPSolution, QPStatus
+from seiko.robot import Robot
+from seiko.solvers import QPSolver, make_solver
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def contact_frame(normal: tuple[float, float, float] | None, rotation: np.ndarray) -> np.ndarray:
+    """A point-contact frame C (world): z along ``normal``, x as close as possible to the x axis
+    of ``rotation`` (the effector frame). Without a normal, C is the effector frame itself."""
+    if normal is None:
+        return rotation.copy()
+    z = np.asarray(normal, dtype=float)
+    z = z / np.linalg.norm(z)
+    for axis in (rotation[:, 0], rotation[:, 1], np.eye(3)[0], np.eye(3)[1]):
+        x = axis - (axis @ z) * z
+        if np.linalg.norm(x) > 1e-3:
+            break
+    x = x / np.linalg.norm(x)
+    return np.column_stack((x, np.cross(z, x), z))
+
+
+def clamp_norm(vector: np.ndarray, limit: float) -> np.ndarray:
+    """``vector`` scaled down to norm ``limit`` when it is longer."""
+    norm = float(np.sqrt(vector @ vector))
+    return vector * (limit / norm) if norm > limit else vector
+
+
+@dataclass
+class StepTimings:
+    """Wall time (s) of the parts of one step."""
+
+    model: float = 0.0  # Pinocchio: kinematics, Jacobians, equilibrium and derivatives
+    assembly: float = 0.0  # building the QP matrices
+    solve: float = 0.0  # the QP solver
+
+
+@dataclass
+class StepResult:
+    ok: bool
+    status: QPStatus
+    message: str = ""
+    iterations: int = 0
+    timings: StepTimings = field(default_factory=StepTimings)
+
+
+@dataclass
+class _Block:
+    """Where a group of QP rows or variables lives, for reporting the active set."""
+
+    name: str
+    start: int
+    size: int
+
+
+class SeikoQP:
+    """SEIKO's internal state and its one-QP-per-step update.
+
+    State (kept between steps): the configuration ``q``, the last velocity ``v``, the state
+    wrench of every enabled contact (``effectors[name].wrench``) and the joint torques ``tau``.
+    ``solve`` builds and solves the QP without changing the state; ``integrate`` applies a
+    (possibly scaled) solution.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        effectors: tuple[EffectorSpec, ...],
+        weights: Weights,
+        solver: QPSolver | str = "daqp",
+    ) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.data
+        self.solver = make_solver(solver) if isinstance(solver, str) else solver
+        self.effectors: dict[str, EffectorState] = {
+            spec.name: EffectorState(spec, robot.frame_id(spec.frame)) for spec in effectors
+        }
+        self.nv, self.nj, self.nb = robot.nv, robot.nj, robot.nv_base
+        self.q = robot.q_default.copy()
+        self.v = np.zeros(self.nv)
+        self.tau = np.zeros(self.nj)
+        self.posture_target = robot.joints(self.q).copy()
+        self.base_residual = np.zeros(self.nb)
+        self.disable_inequalities = False
+        self._dt = 0.0
+
+        limits = robot.limits
+        self.q_lower, self.q_upper = limits.position_lower, limits.position_upper
+        self.v_max, self.tau_max = limits.velocity, limits.torque
+        self.w_velocity = weights.velocity
+        self.w_posture = weights.posture
+        self.posture_clamp = weights.posture_clamp
+        self.w_torque = np.full(self.nj, weights.torque)
+        for name, value in weights.torque_per_joint.items():
+            self.w_torque[robot.joint_index(name)] = value
+        self.w_momentum = np.array([weights.momentum_linear] * 3 + [weights.momentum_angular] * 3)
+
+        self._fext = ExternalForces(self.model)
+        self._x = np.zeros(self.nv)
+        self._tau_rate = np.zeros(self.nj)
+        self._jacobians: dict[str, np.ndarray] = {}
+        self.last_solution: QPSolution | None = None
+        self._blocks_ineq: list[_Block] = []
+        self._blocks_var: list[_Block] = []
+        self.update_kinematics()
+
+    # --- state access -----------------------------------------------------------------------
+
+    @property
+    def contacts(self) -> list[EffectorState]:
+        """Enabled contacts, in effector order (the order of their QP variables)."""
+        return [e for e in self.effectors.values() if e.enabled]
+
+    def update_kinematics(self) -> None:
+        """Frame placements and joint Jacobians at the current ``q``."""
+        pin.computeJointJacobians(self.model, self.data, self.q)
+        pin.updateFramePlacements(self.model, self.data)
+
+    def effector_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation of an effector frame at the current ``q``."""
+        placement = self.data.oMf[self.effectors[name].frame_id]
+        return placement.translation.copy(), placement.rotation.copy()
+
+    def set_contact(self, name: str, enabled: bool) -> None:
+        """Add or remove an effector's force variables (``toggleContact``, §7.3).
+
+        Enabling stores the current pose as the contact target (planes: position and
+        orientation; points: position) and starts from a zero state wrench.
+        """
+        effector = self.effectors[name]
+        if effector.enabled == enabled:
+            return
+        position, rotation = self.effector_pose(name)
+        effector.target_position = position
+        if effector.is_plane:
+            effector.target_rotation = rotation
+        elif enabled:
+            effector.contact_rotation = contact_frame(effector.spec.normal, rotation)
+        effector.enabled = enabled
+        effector.wrench[:] = 0.0
+        self.solver.reset()
+
+    # --- the step ---------------------------------------------------------------------------
+
+    def build(self, dt: float) -> QPProblem:
+        """The QP of the current state (also refreshes kinematics and the equilibrium terms)."""
+        model, data, q = self.model, self.data, self.q
+        nv, nj, nb = self.nv, self.nj, self.nb
+        t0 = time.perf_counter()
+        self.update_kinematics()
+        contacts = self.contacts
+        jacobians = {
+            name: pin.getFrameJacobian(model, data, e.frame_id, LWA) for name, e in self.effectors.items()
+        }
+        self._jacobians = jacobians
+        self._fext.set_contacts(data, contacts)
+        r0 = pin.computeStaticTorque(model, data, q, self._fext.fext).copy()
+        points = [
+            (jacobians[c.name], c.contact_rotation @ c.wrench) for c in contacts if not c.is_plane
+        ]
+        derivative = static_residual_derivative(model, data, q, self._fext, points)
+        momentum_map = pin.computeCentroidalMap(model, data, q).copy()
+        t1 = time.perf_counter()
+
+        sizes = [c.size for c in contacts]
+        n = nv + sum(sizes)
+        E = np.empty((nv, n))
+        E[:, :nv] = derivative
+        column = nv
+        self._blocks_var = [_Block("v", 0, nv)]
+        for contact in contacts:
+            J = jacobians[contact.name]
+            if contact.is_plane:
+                R = data.oMf[contact.frame_id].rotation
+                E[:, column : column + 3] = -(J[:3].T @ R)
+                E[:, column + 3 : column + 6] = -(J[3:].T @ R)
+            else:
+                E[:, column : column + 3] = -(J[:3].T @ contact.contact_rotation)
+            self._blocks_var.append(_Block(contact.name, column, contact.size))
+            column += contact.size
+        E_joint = E[nb:]
+        self.base_residual = r0[:nb].copy()
+        self._r0_joint = r0[nb:].copy()
+        self._E_joint = E_joint
+
+        # Dense least-squares rows: momentum, free-effector poses, point orientations, torques.
+        free = [e for e in self.effectors.values() if not e.enabled]
+        points_enabled = [c for c in contacts if not c.is_plane]
+        m_rows = 6 + 6 * len(free) + 3 * len(points_enabled) + nj
+        A = np.zeros((m_rows, n))
+        b = np.zeros(m_rows)
+        w = np.empty(m_rows)
+        A[:6, :nv] = momentum_map
+        w[:6] = self.w_momentum
+        row = 6
+        inv_dt = 1.0 / dt
+        for effector in free:
+            placement = data.oMf[effector.frame_id]
+            spec = effector.spec
+            A[row : row + 6, :nv] = jacobians[effector.name]
+            b[row : row + 3] = clamp_norm(effector.target_position - placement.translation, spec.clamp_position) * inv_dt
+            b[row + 3 : row + 6] = clamp_norm(
+                pin.log3(effector.target_rotation @ placement.rotation.T), spec.clamp_orientation
+            ) * inv_dt
+            w[row : row + 3] = spec.weight_position
+            w[row + 3 : row + 6] = spec.weight_orientation
+            row += 6
+        for contact in points_enabled:
+            placement = data.oMf[contact.frame_id]
+            A[row : row + 3, :nv] = jacobians[contact.name][3:]
+            b[row : row + 3] = clamp_norm(
+                pin.log3(contact.target_rotation @ placement.rotation.T), contact.spec.clamp_orientation
+            ) * inv_dt
+            w[row : row + 3] = contact.spec.weight_orientation
+            row += 3
+        A[row:, :] = E_joint
+        b[row:] = -self._r0_joint * inv_dt
+        w[row:] = self.w_torque
+        Aw = A.T * w
+        P = Aw @ A
+        c = -(Aw @ b)
+
+        # Diagonal terms: joint velocity, posture, wrench regularization.
+        q_joint = q[self.robot.nq_base :]
+        diagonal = np.zeros(n)
+        diagonal[nb:nv] = self.w_velocity + self.w_posture
+        posture_error = np.clip(self.posture_target - q_joint, -self.posture_clamp, self.posture_clamp)
+        c[nb:nv] -= self.w_posture * posture_error * inv_dt
+        for block, contact in zip(self._blocks_var[1:], contacts):
+            s = slice(block.start, block.start + block.size)
+            diagonal[s] = contact.wrench_weight
+            c[s] -= contact.wrench_weight * (contact.wrench_target - contact.wrench) * inv_dt
+        P[np.diag_indices(n)] += diagonal
+
+        # Equalities: contact poses, then base equilibrium.
+        m_eq = sum(6 if c.is_plane else 3 for c in contacts) + nb
+        A_eq = np.zeros((m_eq, n))
+        b_eq = np.empty(m_eq)
+        row = 0
+        for contact in contacts:
+            placement = data.oMf[contact.frame_id]
+            J = jacobians[contact.name]
+            if contact.is_plane:
+                A_eq[row : row + 6, :nv] = J
+                b_eq[row : row + 3] = (contact.target_position - placement.translation) * inv_dt
+                b_eq[row + 3 : row + 6] = pin.log3(contact.target_rotation @ placement.rotation.T) * inv_dt
+                row += 6
+            else:
+                A_eq[row : row + 3, :nv] = J[:3]
+                b_eq[row : row + 3] = (contact.target_position - placement.translation) * inv_dt
+                row += 3
+        if nb:
+            A_eq[row:] = E[:nb]
+            b_eq[row:] = -self.base_residual * inv_dt
+
+        # Inequalities: next-step torques, then contact stability of the next wrench.
+        if self.disable_inequalities:
+            G = np.zeros((0, n))
+            g_lower = g_upper = np.zeros(0)
+            self._blocks_ineq = []
+        else:
+            m_in = nj + sum(c.stability_matrix.shape[0] for c in contacts)
+            G = np.zeros((m_in, n))
+            g_lower = np.empty(m_in)
+            g_upper = np.empty(m_in)
+            G[:nj] = dt * E_joint
+            g_lower[:nj] = -self.tau_max - self._r0_joint
+            g_upper[:nj] = self.tau_max - self._r0_joint
+            self._blocks_ineq = [_Block("torque", 0, nj)]
+            row = nj
+            for block, contact in zip(self._blocks_var[1:], contacts):
+                M = contact.stability_matrix
+                rows = M.shape[0]
+                lower, upper = contact.stability_bounds()
+                current = M @ contact.wrench
+                G[row : row + rows, block.start : block.start + block.size] = dt * M
+                g_lower[row : row + rows] = lower - current
+                g_upper[row : row + rows] = upper - current
+                self._blocks_ineq.append(_Block(contact.name, row, rows))
+                row += rows
+
+        # Box bounds: joint position and velocity limits on v_j, rate limits on λ̇.
+        x_lower = np.full(n, -np.inf)
+        x_upper = np.full(n, np.inf)
+        if not self.disable_inequalities:
+            x_lower[nb:nv] = np.maximum(-self.v_max, (self.q_lower - q_joint) * inv_dt)
+            x_upper[nb:nv] = np.minimum(self.v_max, (self.q_upper - q_joint) * inv_dt)
+            for block, contact in zip(self._blocks_var[1:], contacts):
+                rate = contact.rate_limits()
+                x_lower[block.start : block.start + block.size] = -rate
+                x_upper[block.start : block.start + block.size] = rate
+        self._dt = dt
+        self._timing_model = t1 - t0
+        self._timing_assembly = time.perf_counter() - t1
+        return QPProblem(P, c, A_eq, b_eq, G, g_lower, g_upper, x_lower, x_upper)
+
+    def solve(self, dt: float) -> StepResult:
+        """Build and solve the QP of the current state; the state itself is not changed.
+
+        On success the clamped solution is kept for ``integrate``. On failure the previous
+        state stays valid and nothing is kept (the caller holds the last feasible reference).
+        """
+        problem = self.build(dt)
+        t0 = time.perf_counter()
+        solution = self.solver.solve(problem)
+        timings = StepTimings(self._timing_model, self._timing_assembly, time.perf_counter() - t0)
+        self.last_solution = solution
+        if not solution.ok:
+            self._x = np.zeros(problem.n)
+            return StepResult(False, solution.status, solution.message, solution.iterations, timings)
+        x = solution.x.copy()
+        # The QP already enforces these bounds up to its tolerance; clamp so that the
+        # integrated state never leaves them by a rounding error.
+        nb, nv = self.nb, self.nv
+        np.clip(x[nb:nv], -self.v_max, self.v_max, out=x[nb:nv])
+        for block, contact in zip(self._blocks_var[1:], self.contacts):
+            s = slice(block.start, block.start + block.size)
+            rate = contact.rate_limits()
+            np.clip(x[s], -rate, rate, out=x[s])
+        self._x = x
+        return StepResult(True, solution.status, solution.message, solution.iterations, timings)
+
+    def integrate(self, dt: float, scale: float = 1.0) -> None:
+        """Apply the last solution, scaled by ``scale`` (the start-up fade-in), over ``dt``.
+
+        ``q ← q ⊕ dt·v`` then joints clamped into their limits; ``λ ← λ + dt·λ̇``;
+        ``τ ← r0_j + dt·E_j x`` (the predicted static torque of the new state).
+        """
+        x = self._x * scale
+        self.v = x[: self.nv].copy()
+        self.q = pin.integrate(self.model, self.q, dt * self.v)
+        joints = self.q[self.robot.nq_base :]
+        np.clip(joints, self.q_lower, self.q_upper, out=joints)
+        for block, contact in zip(self._blocks_var[1:], self.contacts):
+            contact.wrench += dt * x[block.start : block.start + block.size]
+        self._tau_rate = self._E_joint @ x
+        self.tau = self._r0_joint + dt * self._tau_rate
+
+    def hold(self) -> None:
+        """Stop: zero velocity, the state (q, λ, τ) unchanged."""
+        self.v = np.zeros(self.nv)
+        self._x = np.zeros_like(self._x)
+
+    # --- outputs ----------------------------------------------------------------------------
+
+    @property
+    def solution_x(self) -> np.ndarray:
+        return self._x
+
+    def ahead_joint_positions(self, dt_ahead: float) -> np.ndarray:
+        """``q_j + dt_ahead·v_j``: the position command sent slightly into the future."""
+        return self.q[self.robot.nq_base :] + dt_ahead * self.v[self.nb :]
+
+    def active_constraints(self, tolerance: float = 1e-9) -> list[str]:
+        """Names of the constraints the last solution holds active, from the solver's duals.
+
+        Box bounds on joint velocities are named ``position/<joint>`` or ``velocity/<joint>``
+        after whichever limit set the bound; wrench-rate bounds ``rate/<effector>``.
+        """
+        solution = self.last_solution
+        if solution is None or not solution.ok:
+            return []
+        names: list[str] = []
+        duals = solution.duals_ineq
+        for block in self._blocks_ineq:
+            for i in np.nonzero(np.abs(duals[block.start : block.start + block.size]) > tolerance)[0]:
+                if block.name == "torque":
+                    names.append(f"torque/{self.robot.joint_names[i]}")
+                else:
+                    names.append(f"{block.name}/{self.effectors[block.name].row_names[i]}")
+        box = solution.duals_box
+        q_joint = self.q[self.robot.nq_base :]
+        for i in np.nonzero(np.abs(box[self.nb : self.nv]) > tolerance)[0]:
+            upper = box[self.nb + i] > 0
+            gap = (self.q_upper[i] - q_joint[i]) if upper else (q_joint[i] - self.q_lower[i])
+            kind = "position" if gap < self.v_max[i] * self._dt else "velocity"
+            names.append(f"{kind}/{self.robot.joint_names[i]}")
+        for block in self._blocks_var[1:]:
+            if np.any(np.abs(box[block.start : block.start + block.size]) > tolerance):
+                names.append(f"rate/{block.name}")
+        return names

@@ -1,0 +1,43 @@
+"""QP solver backends behind one small interface.
+
+A backend turns a ``QPProblem`` into a ``QPSolution`` and may keep state between calls to warm
+start the next solve (SEIKO's problems change little from one 2 ms step to the next).
+
+- ``daqp``: dual active-set, warm-started from the previous active set (the default: the
+  benchmark measures it several times faster than PIQP on SEIKO's problems).
+- ``piqp``: proximal interior point, no warm start; the user's choice, kept supported and tested.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from seiko.qp_problem import QPProblem, QPSolution
+
+
+class QPSolver(Protocol):
+    name: str
+
+    def solve(self, problem: QPProblem) -> QPSolution:
+        """Solve ``problem``; never raises for an infeasible or ill-posed problem."""
+        ...
+
+    def reset(self) -> None:
+        """Forget any warm-start information."""
+        ...
+
+
+SOLVERS = ("daqp", "piqp")
+DEFAULT_SOLVER = "daqp"
+
+
+def make_solver(name: str = DEFAULT_SOLVER) -> QPSolver:
+    if name == "daqp":
+        from seiko.solvers.daqp_solver import DaqpSolver
+
+        return DaqpSolver()
+    if name == "piqp":
+        from seiko.solvers.piqp_solver import PiqpSolver
+
+        return PiqpSolver()
+    raise ValueError(f"unknown QP solver {name!r}; choose from {SOLVERS}")

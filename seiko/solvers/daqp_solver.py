@@ -1,0 +1,92 @@
+"""DAQP backend (dual active set), warm-started from the previous step's active set.
+
+DAQP stacks its constraints as ``[simple bounds on x | equality rows | inequality rows]`` with
+``blower <= · <= bupper``; equality rows carry sense 5. Infinite bounds are passed as ±1e30.
+When the problem dimensions are unchanged, ``Model.update`` keeps the working set of the last
+solve, so a re-solve usually needs only a few active-set iterations.
+"""
+
+from __future__ import annotations
+
+import daqp
+import numpy as np
+
+from seiko.qp_problem import QPProblem, QPSolution, QPStatus
+
+_INF = 1e30
+_SENSE_INEQUALITY = 0
+_SENSE_EQUALITY = 5
+
+
+def _finite(values: np.ndarray) -> np.ndarray:
+    return np.clip(values, -_INF, _INF)
+
+
+class DaqpSolver:
+    name = "daqp"
+
+    def __init__(self, iter_limit: int = 2000) -> None:
+        self.iter_limit = iter_limit
+        self._model: daqp.Model | None = None
+        self._dims: tuple[int, int, int] | None = None
+        self._sense: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._model = None
+        self._dims = None
+
+    def solve(self, problem: QPProblem) -> QPSolution:
+        problem.check_shapes()
+        n, m_eq, m_in = problem.n, problem.b.shape[0], problem.g_lower.shape[0]
+        rows = np.vstack((problem.A, problem.G)) if m_eq else problem.G
+        upper = _finite(np.concatenate((problem.x_upper, problem.b, problem.g_upper)))
+        lower = _finite(np.concatenate((problem.x_lower, problem.b, problem.g_lower)))
+        H = np.ascontiguousarray(problem.P)
+        f = np.ascontiguousarray(problem.c)
+        rows = np.ascontiguousarray(rows)
+        dims = (n, m_eq, m_in)
+        if self._model is None or dims != self._dims:
+            self._model = daqp.Model()
+            self._sense = np.concatenate(
+                (
+                    np.full(n, _SENSE_INEQUALITY, dtype=np.int32),
+                    np.full(m_eq, _SENSE_EQUALITY, dtype=np.int32),
+                    np.full(m_in, _SENSE_INEQUALITY, dtype=np.int32),
+                )
+            )
+            exitflag, _ = self._model.setup(H, f, rows, upper, lower, self._sense)
+            self._model.settings = {"iter_limit": self.iter_limit}
+            self._dims = dims
+        else:
+            exitflag = self._model.update(H=H, f=f, A=rows, bupper=upper, blower=lower)
+        if exitflag < 0:
+            self.reset()
+            return QPSolution(QPStatus.NUMERICS, np.zeros(n), message=f"daqp setup failed ({exitflag})")
+        x, _, exitflag, info = self._model.solve()
+        status = _status(exitflag)
+        if status is not QPStatus.SOLVED:
+            # A failed solve leaves a useless working set: start the next one cold.
+            self.reset()
+        x = np.asarray(x)
+        if status is QPStatus.SOLVED and not np.all(np.isfinite(x)):
+            status = QPStatus.NUMERICS
+        lam = np.asarray(info["lam"])
+        return QPSolution(
+            status=status,
+            x=x,
+            iterations=int(info["iterations"]),
+            duals_box=lam[:n],
+            duals_eq=lam[n : n + m_eq],
+            duals_ineq=lam[n + m_eq :],
+            message=f"daqp exitflag {exitflag}",
+        )
+
+
+def _status(exitflag: int) -> QPStatus:
+    if exitflag in (1, 2):
+        return QPStatus.SOLVED
+    if exitflag == -1:
+        return QPStatus.INFEASIBLE
+    if exitflag == -4:
+        return QPStatus.MAX_ITER
+    return QPStatus.NUMERICS
