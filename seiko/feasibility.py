@@ -1,0 +1,187 @@
+"""An independent feasibility check of a whole-body reference.
+
+Given a configuration ``q``, joint torques ``τ``, contact wrenches and the contact set, it
+recomputes from the model alone (its own Pinocchio data, no QP internals):
+
+- base equilibrium residual ``‖G_b(q) − Σ J_bᵀ λ‖`` (floating base) and the consistency of the
+  torques with the joint rows of the static equation, ``τ = G_j(q) − Σ J_jᵀ λ``;
+- joint position margins to the limits SEIKO enforces, and torque ratios ``|τ_i|/τ_max,i``;
+- per contact: no pulling and normal force bound, friction ``|f_t|/(μ f_n)``, centre of pressure
+  ``|CoP_x|/X`` and ``|CoP_y|/Y`` (planes) and the yaw-torque bounds, through the same cone
+  inequalities as the QP but evaluated directly on the wrench;
+- contact pose drift from the pose stored when the contact was made.
+
+Wrench conventions: planes ``[f; τ]`` in the contact frame; points, the force in world axes.
+The robot service calls ``check`` before publishing every reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.contact import plane_stability_matrix, point_stability_matrix
+from seiko.preset import EffectorSpec
+from seiko.robot import Robot
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    base_residual: float = 0.5  # N and Nm; 0.05 % of Talos's weight
+    torque_consistency: float = 0.5  # Nm
+    limit: float = 1e-6  # relative slack on torque / position limits
+    cone: float = 1e-6  # N, slack on the cone inequalities
+    position_drift: float = 1e-4  # m
+    orientation_drift: float = 1e-3  # rad
+
+
+@dataclass(frozen=True)
+class ContactSample:
+    """One enabled contact as published: wrench, frame and where it must stay.
+
+    ``wrench``: plane, local ``[f; τ]`` (6); point, the world force (3). ``rotation`` is the
+    point-contact frame ``C`` (world; z = normal). ``normal_force_max`` is the upper bound.
+    """
+
+    spec: EffectorSpec
+    wrench: np.ndarray
+    target_position: np.ndarray
+    target_rotation: np.ndarray
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    normal_force_max: float | None = None
+
+
+@dataclass
+class ContactMargins:
+    name: str
+    normal_force: float
+    friction_ratio: float
+    cop_ratio: float  # max of the two CoP ratios (planes; 0 for points)
+    cone_violation: float  # max amount by which a cone row is violated (<= 0 when inside)
+    position_drift: float
+    orientation_drift: float
+
+
+@dataclass
+class FeasibilityReport:
+    feasible: bool
+    base_residual: float
+    torque_consistency: float
+    max_torque_ratio: float
+    min_position_margin: float  # rad; negative when a joint is outside its limits
+    contacts: list[ContactMargins]
+    violations: list[str]
+
+    def summary(self) -> str:
+        return "feasible" if self.feasible else "; ".join(self.violations)
+
+
+class FeasibilityChecker:
+    """Checks references of one robot; keeps its own Pinocchio data."""
+
+    def __init__(self, robot: Robot, tolerances: Tolerances = Tolerances()) -> None:
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.tolerances = tolerances
+        self._matrices: dict[str, np.ndarray] = {}
+
+    def check(self, q: np.ndarray, tau: np.ndarray, contacts: list[ContactSample]) -> FeasibilityReport:
+        robot, model, data, tol = self.robot, self.model, self.data, self.tolerances
+        violations: list[str] = []
+        if q.shape != (robot.nq,) or tau.shape != (robot.nj,) or not (
+            np.all(np.isfinite(q)) and np.all(np.isfinite(tau))
+        ):
+            return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed q or tau"])
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        residual = pin.computeGeneralizedGravity(model, data, q).copy()
+        margins: list[ContactMargins] = []
+        for contact in contacts:
+            spec = contact.spec
+            frame = robot.frame_id(spec.frame)
+            placement = data.oMf[frame]
+            J = pin.getFrameJacobian(model, data, frame, LWA)
+            wrench = np.asarray(contact.wrench, dtype=float)
+            if spec.is_plane:
+                R = placement.rotation
+                residual -= J[:3].T @ (R @ wrench[:3]) + J[3:].T @ (R @ wrench[3:])
+                local = wrench
+            else:
+                residual -= J[:3].T @ wrench
+                local = contact.rotation.T @ wrench
+            margins.append(self._contact_margins(contact, local, placement, violations))
+        nb = robot.nv_base
+        base = float(np.max(np.abs(residual[:nb]))) if nb else 0.0
+        consistency = float(np.max(np.abs(residual[nb:] - tau))) if robot.nj else 0.0
+        if base > tol.base_residual:
+            violations.append(f"base equilibrium residual {base:.3g} > {tol.base_residual}")
+        if consistency > tol.torque_consistency:
+            violations.append(f"torques inconsistent with equilibrium by {consistency:.3g} Nm")
+        limits = robot.limits
+        ratios = np.abs(tau) / limits.torque
+        worst = int(np.argmax(ratios)) if robot.nj else 0
+        max_ratio = float(ratios[worst]) if robot.nj else 0.0
+        if max_ratio > 1.0 + tol.limit:
+            violations.append(f"torque {robot.joint_names[worst]} at {max_ratio:.4f} of its limit")
+        joints = q[robot.nq_base :]
+        slack = tol.limit * (limits.position_upper - limits.position_lower)
+        margin = np.minimum(joints - limits.position_lower, limits.position_upper - joints)
+        worst = int(np.argmin(margin + slack)) if robot.nj else 0
+        min_margin = float(margin[worst]) if robot.nj else 0.0
+        if robot.nj and margin[worst] + slack[worst] < 0.0:
+            violations.append(f"joint {robot.joint_names[worst]} outside its limits by {-min_margin:.3g} rad")
+        return FeasibilityReport(
+            feasible=not violations,
+            base_residual=base,
+            torque_consistency=consistency,
+            max_torque_ratio=max_ratio,
+            min_position_margin=min_margin,
+            contacts=margins,
+            violations=violations,
+        )
+
+    def _contact_margins(
+        self, contact: ContactSample, local: np.ndarray, placement: pin.SE3, violations: list[str]
+    ) -> ContactMargins:
+        spec, tol = contact.spec, self.tolerances
+        fn = float(local[2])
+        matrix = self._matrices.get(spec.name)
+        if matrix is None:
+            matrix = (
+                plane_stability_matrix(spec.friction, *spec.cop_half_size)
+                if spec.is_plane
+                else point_stability_matrix(spec.friction)
+            )
+            self._matrices[spec.name] = matrix
+        # Row 0 is the normal force; the others are ">= 0" rows. Pulling is fz < 0.
+        rows = matrix[1:] @ local
+        cone_violation = float(max(-fn, float(np.max(-rows))))
+        f_max = contact.normal_force_max if contact.normal_force_max is not None else spec.normal_force[1]
+        if cone_violation > tol.cone:
+            violations.append(f"{spec.name}: contact wrench outside its stability cone by {cone_violation:.3g}")
+        if fn > f_max * (1.0 + tol.limit) + tol.cone:
+            violations.append(f"{spec.name}: normal force {fn:.1f} N above {f_max:.1f} N")
+        tangential = max(abs(local[0]), abs(local[1]))
+        friction_ratio = tangential / (spec.friction * fn) if fn > 1e-9 else (0.0 if tangential < 1e-9 else np.inf)
+        cop_ratio = 0.0
+        if spec.is_plane and fn > 1e-9:
+            half_x, half_y = spec.cop_half_size
+            cop_ratio = max(abs(local[4]) / (half_x * fn), abs(local[3]) / (half_y * fn))
+        position_drift = float(np.linalg.norm(placement.translation - contact.target_position))
+        orientation_drift = (
+            float(np.linalg.norm(pin.log3(contact.target_rotation @ placement.rotation.T)))
+            if spec.is_plane
+            else 0.0
+        )
+        if position_drift > tol.position_drift:
+            violations.append(f"{spec.name}: contact moved {position_drift * 1e3:.2f} mm")
+        if orientation_drift > tol.orientation_drift:
+            violations.append(f"{spec.name}: contact rotated {orientation_drift:.2g} rad")
+        return ContactMargins(
+            spec.name, fn, float(friction_ratio), float(cop_ratio), cone_violation, position_drift, orientation_drift
+        )

@@ -1,0 +1,348 @@
+"""The retargeter: operator commands in, feasible whole-body references out (§6–§7, §14.3).
+
+Per ``update(dt)``:
+
+1. advance the contact-switching state machines (enable ratchet, unloading, release, timeout)
+   and push mode;
+2. command filters: an enabled contact's filter is held at its contact pose; a free effector's
+   target is the filtered operator command (absolute target or clutch-relative tracker pose,
+   plus an optional velocity command), bounded to spheres around the *current* effector pose,
+   then low-passed and limited in velocity and acceleration;
+3. one SEIKO QP. If it fails, the state is held (zero velocity, last feasible q, λ, τ) and the
+   failure is reported: ``update`` never raises for a numerical reason;
+4. the 2 s fade-in after reset scales the solution (v, λ̇, τ̇) from 0 to 1;
+5. integrate, and compute the joint positions sent ahead (``q_j + dt_ahead·v_j``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field, fields
+from enum import Enum
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.constraint_ratios import constraint_ratios
+from seiko.contact import ContactPhase
+from seiko.contact_switching import ContactSwitching
+from seiko.feasibility import ContactSample
+from seiko.filters import FilterPoseCommand, PoseFilterParams, VelCommandParams
+from seiko.preset import Preset, PresetError
+from seiko.robot import Robot
+from seiko.seiko_qp import SeikoQP, StepTimings
+from seiko.solvers import DEFAULT_SOLVER, QPSolver
+from seiko.static_id import solve_static_id
+
+log = logging.getLogger(__name__)
+
+
+class ContactAction(str, Enum):
+    ENABLE = "enable"
+    DISABLE = "disable"
+    PUSH_ON = "push_on"
+    PUSH_OFF = "push_off"
+
+
+@dataclass
+class PoseCommand:
+    """The latest operator command of one effector (world frame).
+
+    ``relative=False``: ``position``/``rotation`` are the target itself (bounded by the filter's
+    spheres). ``relative=True``: they are a tracker pose whose displacement while ``clutch`` is
+    held moves the target.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    relative: bool = False
+    clutch: bool = False
+
+
+@dataclass
+class UpdateResult:
+    ok: bool
+    fault: str | None = None
+    events: list[str] = field(default_factory=list)
+    timings: StepTimings = field(default_factory=StepTimings)
+    iterations: int = 0
+
+
+@dataclass
+class Reference:
+    """A snapshot of the whole-body reference after an update.
+
+    ``wrenches``: planes local ``[f; τ]`` (6), points the world force (3); zero when disabled.
+    ``targets``: the filtered effector targets, ``(position, rotation)`` in the world.
+    """
+
+    time: float
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    joint_positions_ahead: np.ndarray
+    wrenches: dict[str, np.ndarray]
+    phases: dict[str, ContactPhase]
+    targets: dict[str, tuple[np.ndarray, np.ndarray]]
+
+
+def _params(cls: type, values: dict, where: str):
+    allowed = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - allowed)
+    if unknown:
+        raise PresetError(f"{where}: unknown field {unknown[0]!r}; allowed: {sorted(allowed)}")
+    return cls(**values)
+
+
+class Retargeter:
+    """SEIKO with contact switching, push mode, command filters and a start-up fade-in.
+
+    Args:
+        preset: the robot preset.
+        robot: a model built from it (built here when omitted).
+        solver: QP backend name or instance.
+        dt_ahead: how far ahead (s) the joint position command is extrapolated.
+        fade_in: duration (s) of the linear fade-in of the solution after ``reset``.
+    """
+
+    def __init__(
+        self,
+        preset: Preset,
+        robot: Robot | None = None,
+        solver: str | QPSolver = DEFAULT_SOLVER,
+        dt_ahead: float = 0.006,
+        fade_in: float = 2.0,
+    ) -> None:
+        self.preset = preset
+        self.robot = robot if robot is not None else preset.robot()
+        self.seiko = SeikoQP(self.robot, preset.effectors, preset.weights, solver)
+        where = str(preset.source or preset.name)
+        self.pose_filter_params = _params(PoseFilterParams, preset.pose_filter, f"{where}: pose_filter")
+        force_params = _params(VelCommandParams, preset.force_filter, f"{where}: force_filter")
+        self.switching = ContactSwitching(self.seiko, force_params)
+        self.filters = {name: FilterPoseCommand(self.pose_filter_params) for name in self.seiko.effectors}
+        self.commands: dict[str, PoseCommand | None] = {name: None for name in self.seiko.effectors}
+        self.velocity_commands = {name: (np.zeros(3), np.zeros(3)) for name in self.seiko.effectors}
+        self.dt_ahead = dt_ahead
+        self.fade_in = fade_in
+        self.time = 0.0
+        self.fade_ratio = 0.0
+        self.fault: str | None = None
+        self.consecutive_failures = 0
+
+    # --- set-up -------------------------------------------------------------------------------
+
+    @property
+    def effector_names(self) -> list[str]:
+        return list(self.seiko.effectors)
+
+    def reset(self, joint_positions: np.ndarray | None = None) -> bool:
+        """Start from ``joint_positions`` (nj, e.g. measured) or the preset's default posture.
+
+        A floating base is placed so that the default contacts are centred on the world origin
+        (their mean position at x = y = z = 0), keeping the posture's base orientation. Joints
+        outside the enforced limits are clamped into them. Then the static inverse dynamics
+        sets the contact wrenches and torques. Returns whether it found an equilibrium.
+        """
+        seiko, robot = self.seiko, self.robot
+        q = robot.q_default.copy()
+        if joint_positions is not None:
+            joints = np.asarray(joint_positions, dtype=float)
+            if joints.shape != (robot.nj,) or not np.all(np.isfinite(joints)):
+                raise ValueError(f"expected {robot.nj} finite joint positions, got shape {joints.shape}")
+            q[robot.nq_base :] = joints
+        joints = q[robot.nq_base :]
+        outside = (joints < seiko.q_lower) | (joints > seiko.q_upper)
+        for i in np.nonzero(outside)[0]:
+            log.warning("joint %s at %.3f is outside [%.3f, %.3f]: clamped", robot.joint_names[i],
+                        joints[i], seiko.q_lower[i], seiko.q_upper[i])
+        np.clip(joints, seiko.q_lower, seiko.q_upper, out=joints)
+        seiko.q = q
+        seiko.v = np.zeros(robot.nv)
+        for name in seiko.effectors:
+            self.switching.start_disabled(name)
+        seiko.update_kinematics()
+        defaults = [e for e in self.preset.effectors if e.enabled]
+        if robot.floating_base and defaults:
+            centre = np.mean([seiko.effector_pose(e.name)[0] for e in defaults], axis=0)
+            q[:3] -= centre
+            seiko.update_kinematics()
+        seiko.posture_target = q[robot.nq_base :].copy()
+        for name, effector in seiko.effectors.items():
+            effector.target_position, effector.target_rotation = seiko.effector_pose(name)
+            self.filters[name].reset(effector.target_position, effector.target_rotation)
+            self.commands[name] = None
+            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+        for spec in defaults:
+            self.switching.start_enabled(spec.name)
+        solution = solve_static_id(seiko)
+        seiko.hold()
+        self.time = 0.0
+        self.fade_ratio = 0.0
+        self.consecutive_failures = 0
+        self.fault = None if solution.ok else f"static inverse dynamics failed: {solution.status.value}"
+        return solution.ok
+
+    # --- commands -----------------------------------------------------------------------------
+
+    def set_pose_target(
+        self,
+        name: str,
+        position: np.ndarray,
+        rotation: np.ndarray | None = None,
+        relative: bool = False,
+        clutch: bool = False,
+    ) -> None:
+        """Command an effector pose (world). Ignored while the effector is a contact.
+
+        Without ``rotation``, the orientation target is kept as it is.
+        """
+        self._check_effector(name)
+        if rotation is None:
+            previous = self.commands[name]
+            rotation = previous.rotation if previous is not None else self.seiko.effectors[name].target_rotation
+        self.commands[name] = PoseCommand(
+            np.array(position, dtype=float), np.array(rotation, dtype=float), relative, clutch
+        )
+
+    def set_velocity_command(self, name: str, linear: np.ndarray, angular: np.ndarray | None = None) -> None:
+        """Move the target at (linear m/s, angular rad/s, world) for the next update only."""
+        self._check_effector(name)
+        self.velocity_commands[name] = (
+            np.array(linear, dtype=float),
+            np.zeros(3) if angular is None else np.array(angular, dtype=float),
+        )
+
+    def request_contact(self, name: str, action: ContactAction | str) -> str | None:
+        """Ask to make / break a contact or toggle push mode; returns the reason if refused."""
+        self._check_effector(name)
+        action = ContactAction(action)
+        if action is ContactAction.ENABLE:
+            reason = self.switching.request_enable(name)
+            if reason is None:
+                self.commands[name] = None
+        elif action is ContactAction.DISABLE:
+            reason = self.switching.request_disable(name, self.time)
+        else:
+            reason = self.switching.set_push(name, action is ContactAction.PUSH_ON)
+        return reason
+
+    def set_normal_force_velocity(self, name: str, velocity: float) -> None:
+        """Push mode: change the commanded normal force at ``velocity`` N/s (next update)."""
+        self._check_effector(name)
+        self.switching.set_normal_force_velocity(name, velocity)
+
+    # --- the loop -----------------------------------------------------------------------------
+
+    def update(self, dt: float) -> UpdateResult:
+        """One control step; never raises for a numerical reason (see the module docstring)."""
+        seiko = self.seiko
+        events = self.switching.update(self.time, dt)
+        for name, effector in seiko.effectors.items():
+            flt = self.filters[name]
+            if effector.enabled:
+                flt.reset(effector.target_position, effector.target_rotation)
+                continue
+            center_p, center_R = seiko.effector_pose(name)
+            command = self.commands[name]
+            v_lin, v_ang = self.velocity_commands[name]
+            if command is None:
+                raw_p, raw_R, relative, clutch = center_p, center_R, True, False
+            else:
+                raw_p, raw_R, relative, clutch = command.position, command.rotation, command.relative, command.clutch
+            if flt.params.use_raw_vr_pose != relative:
+                flt.params = _with_mode(self.pose_filter_params, relative)
+            effector.target_position, effector.target_rotation = flt.update(
+                dt, clutch, raw_p, raw_R, v_lin, v_ang, center_p, center_R
+            )
+            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+        try:
+            step = seiko.solve(dt)
+        except Exception as error:  # noqa: BLE001 - the loop must survive any model/solver error
+            log.exception("SEIKO step raised")
+            seiko.hold()
+            return self._failed(f"SEIKO step raised {type(error).__name__}: {error}", events)
+        if not step.ok:
+            seiko.hold()
+            return self._failed(f"QP {step.status.value} ({step.message}); holding the last feasible state", events, step)
+        seiko.integrate(dt, self.fade_ratio)
+        self.fade_ratio = min(1.0, self.fade_ratio + dt / self.fade_in) if self.fade_in > 0 else 1.0
+        self.time += dt
+        self.consecutive_failures = 0
+        self.fault = None
+        return UpdateResult(True, None, events, step.timings, step.iterations)
+
+    def _failed(self, fault: str, events: list[str], step=None) -> UpdateResult:
+        self.consecutive_failures += 1
+        self.fault = fault
+        return UpdateResult(
+            False, fault, events, step.timings if step else StepTimings(), step.iterations if step else 0
+        )
+
+    # --- outputs ------------------------------------------------------------------------------
+
+    def phase(self, name: str) -> ContactPhase:
+        return self.switching.phase(name)
+
+    def reference(self) -> Reference:
+        seiko = self.seiko
+        wrenches = {}
+        for name, effector in seiko.effectors.items():
+            if effector.enabled:
+                wrenches[name] = effector.wrench.copy() if effector.is_plane else effector.world_force()
+            else:
+                wrenches[name] = np.zeros(effector.size)
+        return Reference(
+            time=self.time,
+            q=seiko.q.copy(),
+            v=seiko.v.copy(),
+            tau=seiko.tau.copy(),
+            joint_positions_ahead=seiko.ahead_joint_positions(self.dt_ahead),
+            wrenches=wrenches,
+            phases={name: self.switching.phase(name) for name in seiko.effectors},
+            targets={n: (e.target_position.copy(), e.target_rotation.copy()) for n, e in seiko.effectors.items()},
+        )
+
+    def contact_samples(self) -> list[ContactSample]:
+        """The enabled contacts in the form the feasibility check takes."""
+        samples = []
+        for effector in self.seiko.contacts:
+            samples.append(
+                ContactSample(
+                    spec=effector.spec,
+                    wrench=effector.wrench.copy() if effector.is_plane else effector.world_force(),
+                    target_position=effector.target_position.copy(),
+                    target_rotation=effector.target_rotation.copy(),
+                    rotation=effector.contact_rotation.copy(),
+                    normal_force_max=effector.normal_force_max,
+                )
+            )
+        return samples
+
+    def constraint_ratios(self) -> dict[str, float]:
+        return constraint_ratios(self.seiko)
+
+    def active_constraints(self) -> list[str]:
+        return self.seiko.active_constraints()
+
+    def effector_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        self._check_effector(name)
+        return self.seiko.effector_pose(name)
+
+    def _check_effector(self, name: str) -> None:
+        if name not in self.seiko.effectors:
+            raise KeyError(f"unknown effector {name!r}; {self.preset.name} has {self.effector_names}")
+
+
+def _with_mode(params: PoseFilterParams, relative: bool) -> PoseFilterParams:
+    values = {f.name: getattr(params, f.name) for f in fields(params)}
+    values["use_raw_vr_pose"] = relative
+    return PoseFilterParams(**values)
+
+
+def rotation_from_wxyz(wxyz) -> np.ndarray:
+    """Rotation matrix of a unit quaternion given as ``[w, x, y, z]``."""
+    w, x, y, z = (float(c) for c in wxyz)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    return pin.Quaternion(w / norm, x / norm, y / norm, z / norm).toRotationMatrix()
