@@ -8,8 +8,11 @@ Per effector: DISABLED → (enable) → ENABLING → ENABLED → (disable) → D
 
       if f_min < f_min_desired and f_n > f_min + 0.01:  f_min := min(f_n − 0.01, f_min_desired)
 
-  so the load grows only as fast as the optimizer chooses (and as the rate limits allow), and
-  never comes back down. ENABLED once the floor reaches its desired minimum.
+  so the load never comes back down. Beyond the reference (which waits for the torque term to
+  load the contact, possibly forever), the normal force is also pulled explicitly toward
+  ``f_min_desired`` with the disabling weight, so it ramps at the force-rate limit as far as
+  feasibility allows. ENABLED once the floor reaches its desired minimum; then the target goes
+  back to zero and the optimizer shares the load freely above the floor.
 - **Disable** (enabled, not already disabling): the wrench weight becomes the disabling weight
   times the normalization vector, pulling the wrench to zero at the force-rate limit while
   equilibrium moves the load to the other contacts; the floor drops to 0. The contact is
@@ -33,6 +36,9 @@ from seiko.filters import FilterVelCommand, VelCommandParams
 from seiko.seiko_qp import SeikoQP
 
 RATCHET_MARGIN = 0.01  # N
+# The explicit loading target sits this much above the desired floor, so the ratchet (which
+# trails the force by RATCHET_MARGIN) reaches the floor instead of stalling just below it.
+LOADING_OVERSHOOT = 0.5  # N
 
 
 @dataclass
@@ -88,7 +94,7 @@ class ContactSwitching:
             return f"{name}: already in contact"
         effector = self.seiko.effectors[name]
         self.seiko.set_contact(name, True)
-        self._enabled_weights(effector)
+        self._loading_weights(effector)
         effector.normal_force_min = 0.0
         effector.normal_force_max = effector.spec.normal_force[1]
         state.phase = ContactPhase.ENABLING
@@ -121,7 +127,10 @@ class ContactSwitching:
         if not on:
             if state.push:
                 state.push = False
-                self._enabled_weights(effector)
+                if state.phase is ContactPhase.ENABLING:
+                    self._loading_weights(effector)
+                else:
+                    self._enabled_weights(effector)
             return None
         if state.phase not in (ContactPhase.ENABLED, ContactPhase.ENABLING):
             return f"{name}: push mode needs an enabled contact"
@@ -146,6 +155,8 @@ class ContactSwitching:
                 self._ratchet(effector)
                 if effector.normal_force_min >= effector.spec.normal_force[0]:
                     state.phase = ContactPhase.ENABLED
+                    if not state.push:
+                        self._enabled_weights(effector)
                     events.append(f"{name}: contact enabled")
             elif state.phase is ContactPhase.DISABLING:
                 if effector.normal_force < dt * effector.spec.force_rate:
@@ -154,7 +165,7 @@ class ContactSwitching:
                     state.phase = ContactPhase.DISABLED
                     events.append(f"{name}: contact released")
                 elif time > state.disable_deadline:
-                    self._enabled_weights(effector)
+                    self._loading_weights(effector)
                     state.phase = ContactPhase.ENABLING
                     events.append(
                         f"{name}: disable timed out at {effector.normal_force:.1f} N "
@@ -171,6 +182,14 @@ class ContactSwitching:
         desired = effector.spec.normal_force[0]
         if effector.normal_force_min < desired and effector.normal_force > effector.normal_force_min + RATCHET_MARGIN:
             effector.normal_force_min = min(effector.normal_force - RATCHET_MARGIN, desired)
+
+    @staticmethod
+    def _loading_weights(effector: EffectorState) -> None:
+        """Pull the normal force toward its desired minimum (tangential parts stay at zero)."""
+        effector.wrench_target = np.zeros(effector.size)
+        effector.wrench_target[2] = effector.spec.normal_force[0] + LOADING_OVERSHOOT
+        effector.wrench_weight = effector.spec.weight_wrench * effector.normalization
+        effector.wrench_weight[2] = effector.spec.weight_wrench_disabling * effector.normalization[2]
 
     @staticmethod
     def _enabled_weights(effector: EffectorState) -> None:

@@ -31,8 +31,9 @@ class ExternalForces:
     """A reusable ``fext`` vector: one ``pin.Force`` per joint, in that joint's local frame.
 
     Contact wrenches act *on* the robot. A plane wrench ``[f; τ]`` is local to its frame; a
-    point force ``C λ`` is in the world and is rotated into the frame before being moved to
-    the parent joint with the frame placement.
+    point force ``C λ`` is in the world and is rotated into the frame. A wrench at a frame with
+    placement ``(R, p)`` in its parent joint acts on the joint as ``[R f; R τ + p × R f]``, the
+    dual action matrix of the placement applied to ``[f; τ]``.
     """
 
     def __init__(self, model: pin.Model) -> None:
@@ -40,29 +41,43 @@ class ExternalForces:
         self.fext = pin.StdVec_Force()
         for _ in range(model.njoints):
             self.fext.append(pin.Force.Zero())
-        self._touched: set[int] = set()
+        self._touched: list[int] = []
+        # model.frames[i] returns a copy: cache what the per-step update needs.
+        self._frames: dict[int, tuple[int, np.ndarray]] = {}
 
     def clear(self) -> None:
         for joint in self._touched:
             self.fext[joint] = pin.Force.Zero()
-        self._touched.clear()
+        self._touched = []
 
-    def add_local(self, frame_id: int, force: np.ndarray, torque: np.ndarray) -> None:
-        """Add a wrench expressed in the frame ``frame_id`` at its origin."""
-        frame = self.model.frames[frame_id]
-        joint = frame.parentJoint
-        self.fext[joint] = self.fext[joint] + frame.placement.act(pin.Force(force, torque))
-        self._touched.add(joint)
+    def _frame(self, frame_id: int) -> tuple[int, np.ndarray]:
+        cached = self._frames.get(frame_id)
+        if cached is None:
+            frame = self.model.frames[frame_id]
+            cached = (frame.parentJoint, frame.placement.toDualActionMatrix().copy())
+            self._frames[frame_id] = cached
+        return cached
+
+    def add_local(self, frame_id: int, wrench: np.ndarray) -> None:
+        """Add a wrench ``[f; τ]`` (6) or a force ``f`` (3), expressed in the frame ``frame_id``
+        at its origin."""
+        joint, dual_action = self._frame(frame_id)
+        on_joint = dual_action @ wrench if wrench.shape[0] == 6 else dual_action[:, :3] @ wrench
+        if joint in self._touched:
+            on_joint = on_joint + self.fext[joint].vector
+        else:
+            self._touched.append(joint)
+        self.fext[joint] = pin.Force(on_joint)
 
     def set_contacts(self, data: pin.Data, contacts: list[EffectorState]) -> None:
         """Load the state wrenches of ``contacts``; frame placements in ``data`` must be current."""
         self.clear()
         for contact in contacts:
             if contact.is_plane:
-                self.add_local(contact.frame_id, contact.wrench[:3], contact.wrench[3:])
+                self.add_local(contact.frame_id, contact.wrench)
             else:
                 rotation = data.oMf[contact.frame_id].rotation
-                self.add_local(contact.frame_id, rotation.T @ (contact.contact_rotation @ contact.wrench), np.zeros(3))
+                self.add_local(contact.frame_id, rotation.T @ (contact.contact_rotation @ contact.wrench))
 
 
 def static_residual(

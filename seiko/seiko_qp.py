@@ -86,6 +86,28 @@ class StepResult:
 
 
 @dataclass
+class _Layout:
+    """The structure of the QP for one set of enabled contacts, with its constant parts."""
+
+    dt: float
+    contacts: list[EffectorState]
+    free: list[EffectorState]  # disabled effectors: pose-tracking cost rows
+    points: list[EffectorState]  # enabled points: orientation cost rows
+    n: int
+    var_slices: list[slice]  # λ̇ of each contact in x
+    ineq_slices: list[slice]  # stability rows of each contact in G
+    m_cost: int
+    m_eq: int
+    cost_weights: np.ndarray
+    G: np.ndarray  # contact blocks dt·M filled; torque rows filled per step
+    g_lower: np.ndarray  # ±τ_max and the cone bounds, before subtracting the current state
+    g_upper: np.ndarray
+    x_lower: np.ndarray  # rate limits of λ̇; joint rows filled per step
+    x_upper: np.ndarray
+    diagonal: np.ndarray  # joint velocity + posture weights
+
+
+@dataclass
 class _Block:
     """Where a group of QP rows or variables lives, for reporting the active set."""
 
@@ -138,9 +160,9 @@ class SeikoQP:
         self.w_momentum = np.array([weights.momentum_linear] * 3 + [weights.momentum_angular] * 3)
 
         self._fext = ExternalForces(self.model)
+        self._layout: _Layout | None = None
         self._x = np.zeros(self.nv)
         self._tau_rate = np.zeros(self.nj)
-        self._jacobians: dict[str, np.ndarray] = {}
         self.last_solution: QPSolution | None = None
         self._blocks_ineq: list[_Block] = []
         self._blocks_var: list[_Block] = []
@@ -151,6 +173,8 @@ class SeikoQP:
     @property
     def contacts(self) -> list[EffectorState]:
         """Enabled contacts, in effector order (the order of their QP variables)."""
+        if self._layout is not None:
+            return self._layout.contacts
         return [e for e in self.effectors.values() if e.enabled]
 
     def update_kinematics(self) -> None:
@@ -180,157 +204,183 @@ class SeikoQP:
             effector.contact_rotation = contact_frame(effector.spec.normal, rotation)
         effector.enabled = enabled
         effector.wrench[:] = 0.0
+        self._layout = None
         self.solver.reset()
 
     # --- the step ---------------------------------------------------------------------------
+
+    def _structure(self, dt: float) -> _Layout:
+        """The QP layout of the current contact set, rebuilt only when it (or dt) changes."""
+        layout = self._layout
+        if layout is not None and layout.dt == dt:
+            return layout
+        nv, nj, nb = self.nv, self.nj, self.nb
+        contacts = self.contacts
+        free = [e for e in self.effectors.values() if not e.enabled]
+        points = [c for c in contacts if not c.is_plane]
+        var_slices, ineq_slices = [], []
+        column, row = nv, nj
+        for contact in contacts:
+            var_slices.append(slice(column, column + contact.size))
+            ineq_slices.append(slice(row, row + contact.stability_matrix.shape[0]))
+            column += contact.size
+            row += contact.stability_matrix.shape[0]
+        n, m_in = column, row
+        m_cost = 6 + 6 * len(free) + 3 * len(points) + nj
+        weights = np.empty(m_cost)
+        weights[:6] = self.w_momentum
+        r = 6
+        for effector in free:
+            weights[r : r + 3] = effector.spec.weight_position
+            weights[r + 3 : r + 6] = effector.spec.weight_orientation
+            r += 6
+        for contact in points:
+            weights[r : r + 3] = contact.spec.weight_orientation
+            r += 3
+        weights[r:] = self.w_torque
+        G = np.zeros((m_in, n))
+        x_lower = np.full(n, -np.inf)
+        x_upper = np.full(n, np.inf)
+        g_lower = np.empty(m_in)
+        g_upper = np.empty(m_in)
+        g_lower[:nj] = -self.tau_max
+        g_upper[:nj] = self.tau_max
+        for contact, columns, rows in zip(contacts, var_slices, ineq_slices):
+            G[rows, columns] = dt * contact.stability_matrix
+            g_lower[rows], g_upper[rows] = contact.stability_bounds()
+            x_lower[columns], x_upper[columns] = -contact.rate_limits(), contact.rate_limits()
+        diagonal = np.zeros(n)
+        diagonal[nb:nv] = self.w_velocity + self.w_posture
+        m_eq = sum(6 if c.is_plane else 3 for c in contacts) + nb
+        self._layout = _Layout(
+            dt, contacts, free, points, n, var_slices, ineq_slices, m_cost, m_eq,
+            weights, G, g_lower, g_upper, x_lower, x_upper, diagonal,
+        )
+        self._blocks_var = [_Block("v", 0, nv)] + [
+            _Block(c.name, s.start, c.size) for c, s in zip(contacts, var_slices)
+        ]
+        self._blocks_ineq = [_Block("torque", 0, nj)] + [
+            _Block(c.name, s.start, s.stop - s.start) for c, s in zip(contacts, ineq_slices)
+        ]
+        return self._layout
 
     def build(self, dt: float) -> QPProblem:
         """The QP of the current state (also refreshes kinematics and the equilibrium terms)."""
         model, data, q = self.model, self.data, self.q
         nv, nj, nb = self.nv, self.nj, self.nb
         t0 = time.perf_counter()
+        layout = self._structure(dt)
+        contacts = layout.contacts
         self.update_kinematics()
-        contacts = self.contacts
         jacobians = {
             name: pin.getFrameJacobian(model, data, e.frame_id, LWA) for name, e in self.effectors.items()
         }
-        self._jacobians = jacobians
         self._fext.set_contacts(data, contacts)
         r0 = pin.computeStaticTorque(model, data, q, self._fext.fext).copy()
-        points = [
-            (jacobians[c.name], c.contact_rotation @ c.wrench) for c in contacts if not c.is_plane
-        ]
+        points = [(jacobians[c.name], c.contact_rotation @ c.wrench) for c in layout.points]
         derivative = static_residual_derivative(model, data, q, self._fext, points)
-        momentum_map = pin.computeCentroidalMap(model, data, q).copy()
+        momentum_map = pin.computeCentroidalMap(model, data, q)
         t1 = time.perf_counter()
 
-        sizes = [c.size for c in contacts]
-        n = nv + sum(sizes)
+        n = layout.n
         E = np.empty((nv, n))
         E[:, :nv] = derivative
-        column = nv
-        self._blocks_var = [_Block("v", 0, nv)]
-        for contact in contacts:
+        for contact, columns in zip(contacts, layout.var_slices):
             J = jacobians[contact.name]
             if contact.is_plane:
                 R = data.oMf[contact.frame_id].rotation
-                E[:, column : column + 3] = -(J[:3].T @ R)
-                E[:, column + 3 : column + 6] = -(J[3:].T @ R)
+                E[:, columns.start : columns.start + 3] = -(J[:3].T @ R)
+                E[:, columns.start + 3 : columns.stop] = -(J[3:].T @ R)
             else:
-                E[:, column : column + 3] = -(J[:3].T @ contact.contact_rotation)
-            self._blocks_var.append(_Block(contact.name, column, contact.size))
-            column += contact.size
+                E[:, columns] = -(J[:3].T @ contact.contact_rotation)
         E_joint = E[nb:]
         self.base_residual = r0[:nb].copy()
         self._r0_joint = r0[nb:].copy()
         self._E_joint = E_joint
+        inv_dt = 1.0 / dt
 
         # Dense least-squares rows: momentum, free-effector poses, point orientations, torques.
-        free = [e for e in self.effectors.values() if not e.enabled]
-        points_enabled = [c for c in contacts if not c.is_plane]
-        m_rows = 6 + 6 * len(free) + 3 * len(points_enabled) + nj
-        A = np.zeros((m_rows, n))
-        b = np.zeros(m_rows)
-        w = np.empty(m_rows)
+        A = np.zeros((layout.m_cost, n))
+        b = np.zeros(layout.m_cost)
         A[:6, :nv] = momentum_map
-        w[:6] = self.w_momentum
         row = 6
-        inv_dt = 1.0 / dt
-        for effector in free:
+        for effector in layout.free:
             placement = data.oMf[effector.frame_id]
             spec = effector.spec
             A[row : row + 6, :nv] = jacobians[effector.name]
-            b[row : row + 3] = clamp_norm(effector.target_position - placement.translation, spec.clamp_position) * inv_dt
+            b[row : row + 3] = clamp_norm(effector.target_position - placement.translation, spec.clamp_position)
             b[row + 3 : row + 6] = clamp_norm(
                 pin.log3(effector.target_rotation @ placement.rotation.T), spec.clamp_orientation
-            ) * inv_dt
-            w[row : row + 3] = spec.weight_position
-            w[row + 3 : row + 6] = spec.weight_orientation
+            )
             row += 6
-        for contact in points_enabled:
+        for contact in layout.points:
             placement = data.oMf[contact.frame_id]
             A[row : row + 3, :nv] = jacobians[contact.name][3:]
             b[row : row + 3] = clamp_norm(
                 pin.log3(contact.target_rotation @ placement.rotation.T), contact.spec.clamp_orientation
-            ) * inv_dt
-            w[row : row + 3] = contact.spec.weight_orientation
+            )
             row += 3
-        A[row:, :] = E_joint
-        b[row:] = -self._r0_joint * inv_dt
-        w[row:] = self.w_torque
-        Aw = A.T * w
+        b[:row] *= inv_dt
+        A[row:] = E_joint
+        b[row:] = -inv_dt * self._r0_joint
+        Aw = A.T * layout.cost_weights
         P = Aw @ A
         c = -(Aw @ b)
 
         # Diagonal terms: joint velocity, posture, wrench regularization.
         q_joint = q[self.robot.nq_base :]
-        diagonal = np.zeros(n)
-        diagonal[nb:nv] = self.w_velocity + self.w_posture
-        posture_error = np.clip(self.posture_target - q_joint, -self.posture_clamp, self.posture_clamp)
-        c[nb:nv] -= self.w_posture * posture_error * inv_dt
-        for block, contact in zip(self._blocks_var[1:], contacts):
-            s = slice(block.start, block.start + block.size)
-            diagonal[s] = contact.wrench_weight
-            c[s] -= contact.wrench_weight * (contact.wrench_target - contact.wrench) * inv_dt
-        P[np.diag_indices(n)] += diagonal
+        diagonal = layout.diagonal.copy()
+        posture_error = np.minimum(np.maximum(self.posture_target - q_joint, -self.posture_clamp), self.posture_clamp)
+        c[nb:nv] -= (self.w_posture * inv_dt) * posture_error
+        for contact, columns in zip(contacts, layout.var_slices):
+            diagonal[columns] = contact.wrench_weight
+            c[columns] -= (inv_dt * contact.wrench_weight) * (contact.wrench_target - contact.wrench)
+        P.flat[:: n + 1] += diagonal
 
         # Equalities: contact poses, then base equilibrium.
-        m_eq = sum(6 if c.is_plane else 3 for c in contacts) + nb
-        A_eq = np.zeros((m_eq, n))
-        b_eq = np.empty(m_eq)
+        A_eq = np.zeros((layout.m_eq, n))
+        b_eq = np.empty(layout.m_eq)
         row = 0
         for contact in contacts:
             placement = data.oMf[contact.frame_id]
             J = jacobians[contact.name]
+            b_eq[row : row + 3] = contact.target_position - placement.translation
             if contact.is_plane:
                 A_eq[row : row + 6, :nv] = J
-                b_eq[row : row + 3] = (contact.target_position - placement.translation) * inv_dt
-                b_eq[row + 3 : row + 6] = pin.log3(contact.target_rotation @ placement.rotation.T) * inv_dt
+                b_eq[row + 3 : row + 6] = pin.log3(contact.target_rotation @ placement.rotation.T)
                 row += 6
             else:
                 A_eq[row : row + 3, :nv] = J[:3]
-                b_eq[row : row + 3] = (contact.target_position - placement.translation) * inv_dt
                 row += 3
+        b_eq[:row] *= inv_dt
         if nb:
             A_eq[row:] = E[:nb]
-            b_eq[row:] = -self.base_residual * inv_dt
+            b_eq[row:] = -inv_dt * self.base_residual
 
         # Inequalities: next-step torques, then contact stability of the next wrench.
         if self.disable_inequalities:
             G = np.zeros((0, n))
             g_lower = g_upper = np.zeros(0)
-            self._blocks_ineq = []
+            x_lower = np.full(n, -np.inf)
+            x_upper = np.full(n, np.inf)
         else:
-            m_in = nj + sum(c.stability_matrix.shape[0] for c in contacts)
-            G = np.zeros((m_in, n))
-            g_lower = np.empty(m_in)
-            g_upper = np.empty(m_in)
+            G = layout.G.copy()
             G[:nj] = dt * E_joint
-            g_lower[:nj] = -self.tau_max - self._r0_joint
-            g_upper[:nj] = self.tau_max - self._r0_joint
-            self._blocks_ineq = [_Block("torque", 0, nj)]
-            row = nj
-            for block, contact in zip(self._blocks_var[1:], contacts):
-                M = contact.stability_matrix
-                rows = M.shape[0]
-                lower, upper = contact.stability_bounds()
-                current = M @ contact.wrench
-                G[row : row + rows, block.start : block.start + block.size] = dt * M
-                g_lower[row : row + rows] = lower - current
-                g_upper[row : row + rows] = upper - current
-                self._blocks_ineq.append(_Block(contact.name, row, rows))
-                row += rows
-
-        # Box bounds: joint position and velocity limits on v_j, rate limits on λ̇.
-        x_lower = np.full(n, -np.inf)
-        x_upper = np.full(n, np.inf)
-        if not self.disable_inequalities:
+            g_lower = layout.g_lower.copy()
+            g_upper = layout.g_upper.copy()
+            g_lower[:nj] -= self._r0_joint
+            g_upper[:nj] -= self._r0_joint
+            for contact, rows in zip(contacts, layout.ineq_slices):
+                current = contact.stability_matrix @ contact.wrench
+                g_lower[rows.start] = contact.normal_force_min
+                g_upper[rows.start] = contact.normal_force_max
+                g_lower[rows] -= current
+                g_upper[rows] -= current
+            # Box bounds: joint position and velocity limits on v_j, rate limits on λ̇.
+            x_lower = layout.x_lower.copy()
+            x_upper = layout.x_upper.copy()
             x_lower[nb:nv] = np.maximum(-self.v_max, (self.q_lower - q_joint) * inv_dt)
             x_upper[nb:nv] = np.minimum(self.v_max, (self.q_upper - q_joint) * inv_dt)
-            for block, contact in zip(self._blocks_var[1:], contacts):
-                rate = contact.rate_limits()
-                x_lower[block.start : block.start + block.size] = -rate
-                x_upper[block.start : block.start + block.size] = rate
         self._dt = dt
         self._timing_model = t1 - t0
         self._timing_assembly = time.perf_counter() - t1
@@ -354,11 +404,9 @@ class SeikoQP:
         # The QP already enforces these bounds up to its tolerance; clamp so that the
         # integrated state never leaves them by a rounding error.
         nb, nv = self.nb, self.nv
-        np.clip(x[nb:nv], -self.v_max, self.v_max, out=x[nb:nv])
-        for block, contact in zip(self._blocks_var[1:], self.contacts):
-            s = slice(block.start, block.start + block.size)
-            rate = contact.rate_limits()
-            np.clip(x[s], -rate, rate, out=x[s])
+        x[nb:nv] = np.minimum(np.maximum(x[nb:nv], -self.v_max), self.v_max)
+        layout = self._layout
+        x[nv:] = np.minimum(np.maximum(x[nv:], layout.x_lower[nv:]), layout.x_upper[nv:])
         self._x = x
         return StepResult(True, solution.status, solution.message, solution.iterations, timings)
 
@@ -368,13 +416,15 @@ class SeikoQP:
         ``q ← q ⊕ dt·v`` then joints clamped into their limits; ``λ ← λ + dt·λ̇``;
         ``τ ← r0_j + dt·E_j x`` (the predicted static torque of the new state).
         """
+        if self._x.shape[0] != self._layout.n:
+            return  # nothing solved since the contact set changed
         x = self._x * scale
         self.v = x[: self.nv].copy()
         self.q = pin.integrate(self.model, self.q, dt * self.v)
         joints = self.q[self.robot.nq_base :]
-        np.clip(joints, self.q_lower, self.q_upper, out=joints)
-        for block, contact in zip(self._blocks_var[1:], self.contacts):
-            contact.wrench += dt * x[block.start : block.start + block.size]
+        joints[:] = np.minimum(np.maximum(joints, self.q_lower), self.q_upper)
+        for contact, columns in zip(self._layout.contacts, self._layout.var_slices):
+            contact.wrench += dt * x[columns]
         self._tau_rate = self._E_joint @ x
         self.tau = self._r0_joint + dt * self._tau_rate
 

@@ -1,0 +1,204 @@
+"""Run a scenario offline: the retargeter stepped at ``dt``, every state checked and logged.
+
+The log is a dict of arrays (the ``seiko retarget --log`` NPZ contract):
+
+- ``t`` (N); ``q`` (N×nq, Pinocchio order); ``tau`` (N×nj); ``solve_time`` (N, s, the QP);
+  ``step_time`` (N, s, the whole update);
+- per effector E: ``wrench__E`` (plane: N×6 local [f; τ]; point: N×3 world), zero while
+  disabled; ``enabled__E`` (N, bool); ``target__E`` (N×7, filtered target position and
+  quaternion xyzw);
+- ``meta``: a JSON string describing the model, effectors and limits used.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.feasibility import FeasibilityChecker
+from seiko.preset import Preset, load_preset
+from seiko.retargeter import Retargeter, rotation_from_wxyz
+from seiko.scenario import ContactEvent, PoseEvent, Scenario
+from seiko.solvers import DEFAULT_SOLVER
+
+
+@dataclass
+class RunSummary:
+    steps: int
+    failed_steps: int
+    infeasible_steps: int
+    step_time_p50: float
+    step_time_p99: float
+    solve_time_p50: float
+    solve_time_p99: float
+    max_torque_ratio: float
+    max_base_residual: float
+    max_friction_ratio: float
+    max_cop_ratio: float
+    min_position_margin: float
+    max_contact_drift: float
+    target_errors: dict[str, float]  # final distance, achieved pose to the commanded target (m)
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+    def lines(self) -> list[str]:
+        out = [
+            f"steps               {self.steps}  (failed QPs: {self.failed_steps}, infeasible: {self.infeasible_steps})",
+            f"step time           p50 {self.step_time_p50 * 1e6:7.0f} us   p99 {self.step_time_p99 * 1e6:7.0f} us",
+            f"QP solve time       p50 {self.solve_time_p50 * 1e6:7.0f} us   p99 {self.solve_time_p99 * 1e6:7.0f} us",
+            f"max torque ratio    {self.max_torque_ratio:.4f}",
+            f"max base residual   {self.max_base_residual:.2e} N",
+            f"max friction ratio  {self.max_friction_ratio:.4f}",
+            f"max CoP ratio       {self.max_cop_ratio:.4f}",
+            f"min joint margin    {self.min_position_margin:.4f} rad",
+            f"max contact drift   {self.max_contact_drift * 1e3:.4f} mm",
+        ]
+        for name, error in self.target_errors.items():
+            out.append(f"final target error  {name}: {error * 1e3:.1f} mm")
+        for t, event in self.events:
+            out.append(f"event  {t:7.3f} s  {event}")
+        return out
+
+
+@dataclass
+class RunLog:
+    arrays: dict[str, np.ndarray]
+    summary: RunSummary
+
+
+def robot_meta(retargeter: Retargeter) -> dict:
+    """What a log reader needs to interpret the arrays without the preset."""
+    robot, preset = retargeter.robot, retargeter.preset
+    limits = robot.limits
+    return {
+        "preset": preset.name,
+        "urdf": str(robot.urdf_path),
+        "root_joint": "free_flyer" if robot.floating_base else "fixed",
+        "joint_names": robot.joint_names,
+        "effectors": {
+            e.name: {
+                "frame": e.frame,
+                "contact": e.contact,
+                "mu": e.friction,
+                "cop_half_size": list(e.cop_half_size) if e.is_plane else None,
+                "normal_force": list(e.normal_force),
+            }
+            for e in preset.effectors
+        },
+        "limits": {
+            "position_lower": limits.position_lower.tolist(),
+            "position_upper": limits.position_upper.tolist(),
+            "velocity": limits.velocity.tolist(),
+            "torque": limits.torque.tolist(),
+        },
+    }
+
+
+def run_scenario(
+    scenario: Scenario, preset: Preset | None = None, solver: str = DEFAULT_SOLVER
+) -> RunLog:
+    preset = preset or load_preset(scenario.robot)
+    retargeter = Retargeter(preset, solver=solver)
+    if not retargeter.reset():
+        raise RuntimeError(f"{preset.name}: {retargeter.fault}")
+    checker = FeasibilityChecker(retargeter.robot)
+    robot = retargeter.robot
+    n = scenario.steps
+    names = retargeter.effector_names
+    arrays: dict[str, np.ndarray] = {
+        "t": np.zeros(n),
+        "q": np.zeros((n, robot.nq)),
+        "tau": np.zeros((n, robot.nj)),
+        "solve_time": np.zeros(n),
+        "step_time": np.zeros(n),
+    }
+    for name in names:
+        size = retargeter.seiko.effectors[name].size
+        arrays[f"wrench__{name}"] = np.zeros((n, size))
+        arrays[f"enabled__{name}"] = np.zeros(n, dtype=bool)
+        arrays[f"target__{name}"] = np.zeros((n, 7))
+    commanded: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
+    events = list(scenario.events)
+    log_events: list[tuple[float, str]] = []
+    failed = infeasible = 0
+    worst = {"torque": 0.0, "base": 0.0, "friction": 0.0, "cop": 0.0, "margin": np.inf, "drift": 0.0}
+    for k in range(n):
+        while events and events[0].t <= retargeter.time + 1e-9:
+            event = events.pop(0)
+            reason = _apply(retargeter, event, commanded)
+            log_events.append((retargeter.time, reason or _describe(event)))
+        start = time.perf_counter()
+        result = retargeter.update(scenario.dt)
+        arrays["step_time"][k] = time.perf_counter() - start
+        arrays["solve_time"][k] = result.timings.solve
+        log_events.extend((retargeter.time, e) for e in result.events)
+        if not result.ok:
+            failed += 1
+            log_events.append((retargeter.time, result.fault or "step failed"))
+        report = checker.check(retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples())
+        if not report.feasible:
+            infeasible += 1
+            log_events.append((retargeter.time, "INFEASIBLE: " + report.summary()))
+        worst["torque"] = max(worst["torque"], report.max_torque_ratio)
+        worst["base"] = max(worst["base"], report.base_residual)
+        worst["margin"] = min(worst["margin"], report.min_position_margin)
+        for c in report.contacts:
+            worst["friction"] = max(worst["friction"], c.friction_ratio)
+            worst["cop"] = max(worst["cop"], c.cop_ratio)
+            worst["drift"] = max(worst["drift"], c.position_drift)
+        reference = retargeter.reference()
+        arrays["t"][k] = reference.time
+        arrays["q"][k] = reference.q
+        arrays["tau"][k] = reference.tau
+        for name in names:
+            arrays[f"wrench__{name}"][k] = reference.wrenches[name]
+            arrays[f"enabled__{name}"][k] = retargeter.seiko.effectors[name].enabled
+            position, rotation = reference.targets[name]
+            arrays[f"target__{name}"][k, :3] = position
+            arrays[f"target__{name}"][k, 3:] = pin.Quaternion(rotation).coeffs()
+    errors = {}
+    for name, (position, _) in commanded.items():
+        errors[name] = float(np.linalg.norm(retargeter.effector_pose(name)[0] - position))
+    step_times, solve_times = arrays["step_time"], arrays["solve_time"]
+    summary = RunSummary(
+        steps=n,
+        failed_steps=failed,
+        infeasible_steps=infeasible,
+        step_time_p50=float(np.median(step_times)) if n else 0.0,
+        step_time_p99=float(np.percentile(step_times, 99)) if n else 0.0,
+        solve_time_p50=float(np.median(solve_times)) if n else 0.0,
+        solve_time_p99=float(np.percentile(solve_times, 99)) if n else 0.0,
+        max_torque_ratio=worst["torque"],
+        max_base_residual=worst["base"],
+        max_friction_ratio=worst["friction"],
+        max_cop_ratio=worst["cop"],
+        min_position_margin=float(worst["margin"]),
+        max_contact_drift=worst["drift"],
+        target_errors=errors,
+        events=log_events,
+    )
+    arrays["meta"] = np.array(json.dumps(robot_meta(retargeter)))
+    return RunLog(arrays, summary)
+
+
+def _apply(retargeter: Retargeter, event, commanded: dict) -> str | None:
+    if isinstance(event, PoseEvent):
+        position, rotation = retargeter.effector_pose(event.effector)
+        target = np.array(event.position) if event.position is not None else position + np.array(event.offset)
+        target_rotation = rotation_from_wxyz(event.orientation_wxyz) if event.orientation_wxyz else None
+        retargeter.set_pose_target(event.effector, target, target_rotation)
+        commanded[event.effector] = (target, target_rotation)
+        return None
+    assert isinstance(event, ContactEvent)
+    reason = retargeter.request_contact(event.contact, event.action)
+    return f"rejected {event.action.value} {event.contact}: {reason}" if reason else None
+
+
+def _describe(event) -> str:
+    if isinstance(event, PoseEvent):
+        what = f"offset {list(event.offset)}" if event.offset is not None else f"position {list(event.position)}"
+        return f"{event.effector} target {what}"
+    return f"{event.action.value} {event.contact}"

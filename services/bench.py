@@ -1,0 +1,118 @@
+"""``seiko bench``: time whole retargeting steps (filters + QP build + solve + integrate).
+
+Each configuration is reset, warmed up, then stepped at dt = 2 ms while its free effectors
+follow slow circles (so the QP has real work: moving targets, changing active sets). It
+reports the median and p99 of the step time and the split between the model terms (Pinocchio),
+the QP assembly and the solver.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from seiko.preset import Preset, load_preset
+from seiko.retargeter import Retargeter
+
+DT = 0.002
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    name: str
+    robot: str
+    description: str
+    enable: tuple[str, ...] = ()  # effectors made contacts at reset, beyond the preset's
+
+
+CONFIGS = (
+    BenchConfig("talos_feet_hands_tracked", "talos", "Talos, two plane feet, both hands tracked"),
+    BenchConfig(
+        "talos_feet_hands_points", "talos", "Talos, plane feet + both hands as point contacts",
+        enable=("left_hand", "right_hand"),
+    ),
+    BenchConfig("g1_feet", "g1", "G1, two plane feet, both hands tracked"),
+    BenchConfig("anymal_four_feet", "anymal", "ANYmal, four point feet"),
+)
+
+
+def _preset_with_contacts(preset: Preset, enable: tuple[str, ...]) -> Preset:
+    effectors = tuple(
+        dataclasses.replace(e, enabled=True) if e.name in enable else e for e in preset.effectors
+    )
+    return dataclasses.replace(preset, effectors=effectors)
+
+
+def run_config(config: BenchConfig, solver: str, steps: int = 3000, warmup: int = 500) -> dict:
+    preset = _preset_with_contacts(load_preset(config.robot), config.enable)
+    retargeter = Retargeter(preset, solver=solver, fade_in=0.0)
+    if not retargeter.reset():
+        raise RuntimeError(f"{config.name}: {retargeter.fault}")
+    free = [n for n in retargeter.effector_names if not retargeter.seiko.effectors[n].enabled]
+    origins = {n: retargeter.effector_pose(n)[0] for n in free}
+    totals, model, assembly, solve = [], [], [], []
+    failures = 0
+    for k in range(warmup + steps):
+        phase = 2 * math.pi * 0.25 * k * DT
+        for name in free:
+            offset = 0.05 * np.array([math.cos(phase) - 1.0, math.sin(phase), 0.5 * math.sin(phase)])
+            retargeter.set_pose_target(name, origins[name] + offset)
+        start = time.perf_counter()
+        result = retargeter.update(DT)
+        elapsed = time.perf_counter() - start
+        failures += not result.ok
+        if k >= warmup:
+            totals.append(elapsed)
+            model.append(result.timings.model)
+            assembly.append(result.timings.assembly)
+            solve.append(result.timings.solve)
+    us = 1e6
+    return {
+        "description": config.description,
+        "solver": solver,
+        "steps": steps,
+        "failures": failures,
+        "median_us": float(np.median(totals) * us),
+        "p99_us": float(np.percentile(totals, 99) * us),
+        "model_us": float(np.median(model) * us),
+        "assembly_us": float(np.median(assembly) * us),
+        "solve_us": float(np.median(solve) * us),
+        "variables": int(retargeter.seiko.solution_x.shape[0]),
+    }
+
+
+def run(robots: list[str] | None = None, solver: str = "daqp", steps: int = 3000) -> dict[str, dict]:
+    results = {}
+    for config in CONFIGS:
+        if robots and config.robot not in robots:
+            continue
+        results[config.name] = run_config(config, solver, steps=steps)
+    return results
+
+
+def format_table(results: dict[str, dict]) -> str:
+    header = f"{'configuration':28s} {'solver':6s} {'n':>4s} {'median us':>10s} {'p99 us':>8s} {'model':>7s} {'assembly':>9s} {'solve':>7s} {'fail':>5s}"
+    rows = [header, "-" * len(header)]
+    for name, r in results.items():
+        rows.append(
+            f"{name:28s} {r['solver']:6s} {r['variables']:4d} {r['median_us']:10.0f} {r['p99_us']:8.0f} "
+            f"{r['model_us']:7.0f} {r['assembly_us']:9.0f} {r['solve_us']:7.0f} {r['failures']:5d}"
+        )
+    two = results.get("talos_feet_hands_tracked")
+    four = results.get("talos_feet_hands_points")
+    if two and four:
+        rows.append(f"four contacts / two contacts (Talos): {four['median_us'] / two['median_us']:.2f}x")
+    return "\n".join(rows)
+
+
+def main(robots: list[str] | None, solver: str, as_json: bool, steps: int) -> int:
+    results = run(robots, solver, steps)
+    if not results:
+        raise SystemExit(f"no benchmark configuration for robots {robots}")
+    print(json.dumps(results, indent=2) if as_json else format_table(results))
+    return 0

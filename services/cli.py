@@ -1,0 +1,55 @@
+"""The ``seiko`` command line: one entry point, one subcommand per tool or process."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+from seiko.preset import available_presets
+from seiko.solvers import DEFAULT_SOLVER, SOLVERS
+
+
+def _retarget(args: argparse.Namespace) -> int:
+    from services.retarget import main
+
+    return main(args.scenario, args.log, args.solver)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from services.bench import main
+
+    return main(args.robot, args.solver, args.json, args.steps)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="seiko", description="Feasible multi-contact teleoperation (SEIKO)")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("retarget", help="run a scenario offline and print a summary")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("--log", help="write the run to this NPZ file")
+    p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
+    p.set_defaults(func=_retarget)
+
+    p = sub.add_parser("bench", help="time whole retargeting steps")
+    p.add_argument("--robot", action="append", choices=available_presets(), help="only these robots (repeatable)")
+    p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
+    p.add_argument("--steps", type=int, default=3000, help="timed steps per configuration")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

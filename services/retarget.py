@@ -1,0 +1,32 @@
+"""``seiko retarget SCENARIO.toml [--log OUT.npz]``: a scenario run offline, no networking."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from seiko.offline import run_scenario
+from seiko.preset import load_preset
+from seiko.scenario import ScenarioError, load_scenario, parse_scenario
+
+
+def main(scenario_path: str, log_path: str | None, solver: str) -> int:
+    path = Path(scenario_path)
+    try:
+        scenario = load_scenario(path)
+        preset = load_preset(scenario.robot)
+        # Validate effector names against the robot before running anything.
+        parse_scenario(path.read_text(), source=path, effectors=preset.effector_names)
+    except (ScenarioError, KeyError, FileNotFoundError) as error:
+        print(f"seiko retarget: {error}", file=sys.stderr)
+        return 2
+    run = run_scenario(scenario, preset, solver)
+    print(f"scenario {path} on {preset.name} ({solver}), dt {scenario.dt * 1e3:.1f} ms, {scenario.duration:.1f} s")
+    for line in run.summary.lines():
+        print("  " + line)
+    if log_path:
+        np.savez_compressed(log_path, **run.arrays)
+        print(f"log written to {log_path}")
+    return 0 if run.summary.infeasible_steps == 0 else 1
