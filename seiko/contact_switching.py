@@ -60,10 +60,14 @@ class ContactSwitching:
         self,
         seiko: SeikoQP,
         force_filter: VelCommandParams = VelCommandParams(),
+        disable_timeout_factor: float = 2.0,
         disable_timeout_margin: float = 3.0,
     ) -> None:
+        """A disable must complete within ``factor · f_n / force_rate + margin`` seconds of the
+        request: twice the time the rate limit needs to unload ``f_n``, plus a margin."""
         self.seiko = seiko
         self.force_filter_params = force_filter
+        self.disable_timeout_factor = disable_timeout_factor
         self.disable_timeout_margin = disable_timeout_margin
         self.states = {name: SwitchState() for name in seiko.effectors}
 
@@ -107,7 +111,10 @@ class ContactSwitching:
             return f"{name}: already disabling"
         if state.phase is ContactPhase.DISABLED:
             return f"{name}: not in contact"
-        others = [c for c in self.seiko.contacts if c.name != name]
+        others = [
+            c for c in self.seiko.contacts
+            if c.name != name and self.states[c.name].phase is not ContactPhase.DISABLING
+        ]
         if self.seiko.robot.floating_base and not others:
             return f"{name}: it is the only contact; the robot would have no support"
         effector = self.seiko.effectors[name]
@@ -118,7 +125,9 @@ class ContactSwitching:
         rate = effector.spec.force_rate
         state.phase = ContactPhase.DISABLING
         state.push = False
-        state.disable_deadline = time + 2.0 * max(effector.normal_force, 0.0) / rate + self.disable_timeout_margin
+        state.disable_deadline = (
+            time + self.disable_timeout_factor * max(effector.normal_force, 0.0) / rate + self.disable_timeout_margin
+        )
         return None
 
     def set_push(self, name: str, on: bool) -> str | None:

@@ -83,7 +83,8 @@ def parse_scenario(text: str, source: Path | None = None, effectors: list[str] |
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{where}: {error}") from None
-    lines = [i + 1 for i, line in enumerate(text.splitlines()) if re.match(r"\s*\[\[\s*events\s*\]\]", line)]
+    text_lines = text.splitlines()
+    headers = [i for i, line in enumerate(text_lines) if re.match(r"\s*\[\[\s*events\s*\]\]", line)]
     unknown = sorted(set(data) - {"robot", "dt", "duration", "events"})
     if unknown:
         raise ScenarioError(f"{where}: unknown field {unknown[0]!r} (allowed: robot, dt, duration, events)")
@@ -97,57 +98,78 @@ def parse_scenario(text: str, source: Path | None = None, effectors: list[str] |
         raise ScenarioError(f"{where}: 'events' must be an array of tables ([[events]])")
     events: list[Event] = []
     for index, entry in enumerate(raw_events):
-        line = f" (line {lines[index]})" if index < len(lines) else ""
-        events.append(_event(entry, f"{where}: events[{index}]{line}", effectors))
+        block = (headers[index], headers[index + 1] if index + 1 < len(headers) else len(text_lines)) if index < len(headers) else None
+        events.append(_event(entry, _Locator(where, index, text_lines, block), effectors))
     events.sort(key=lambda e: e.t)
     return Scenario(robot, dt, duration, tuple(events), source)
 
 
-def _event(entry: dict, where: str, effectors: list[str] | None) -> Event:
+class _Locator:
+    """Names an event and, for a field, the line it is on: ``events[2] (line 14)``."""
+
+    def __init__(self, where: str, index: int, lines: list[str], block: tuple[int, int] | None) -> None:
+        self.where, self.index, self.lines, self.block = where, index, lines, block
+
+    def __call__(self, field: str | None = None) -> str:
+        line = None
+        if self.block is not None:
+            start, stop = self.block
+            line = start + 1
+            if field is not None:
+                for i in range(start, stop):
+                    if re.match(rf"\s*{re.escape(field)}\s*=", self.lines[i]):
+                        line = i + 1
+                        break
+        at = f" (line {line})" if line else ""
+        return f"{self.where}: events[{self.index}]{at}"
+
+
+def _event(entry: dict, locate: _Locator, effectors: list[str] | None) -> Event:
+    where = locate()
     if not isinstance(entry, dict):
         raise ScenarioError(f"{where}: an event must be a table")
     t = entry.get("t")
     if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t) or t < 0:
-        raise ScenarioError(f"{where}: field 't' must be a time >= 0 in seconds")
+        raise ScenarioError(f"{locate('t')}: field 't' must be a time >= 0 in seconds")
     if "effector" in entry:
         allowed = {"t", "effector", "position", "offset", "orientation_wxyz"}
-        _no_unknown(entry, allowed, where)
-        name = _name(entry["effector"], "effector", where, effectors)
-        position = _vector(entry, "position", 3, where)
-        offset = _vector(entry, "offset", 3, where)
-        orientation = _vector(entry, "orientation_wxyz", 4, where)
+        _no_unknown(entry, allowed, locate)
+        name = _name(entry["effector"], "effector", locate, effectors)
+        position = _vector(entry, "position", 3, locate)
+        offset = _vector(entry, "offset", 3, locate)
+        orientation = _vector(entry, "orientation_wxyz", 4, locate)
         if (position is None) == (offset is None):
             raise ScenarioError(f"{where}: give exactly one of 'position' or 'offset'")
         if orientation is not None and not 0.5 < np.linalg.norm(orientation) < 1.5:
-            raise ScenarioError(f"{where}: field 'orientation_wxyz' must be a unit quaternion")
+            raise ScenarioError(f"{locate('orientation_wxyz')}: field 'orientation_wxyz' must be a unit quaternion")
         return PoseEvent(float(t), name, position, offset, orientation)
     if "contact" in entry:
-        _no_unknown(entry, {"t", "contact", "action"}, where)
-        name = _name(entry["contact"], "contact", where, effectors)
+        _no_unknown(entry, {"t", "contact", "action"}, locate)
+        name = _name(entry["contact"], "contact", locate, effectors)
         try:
             action = ContactAction(entry.get("action"))
         except ValueError:
             choices = " | ".join(a.value for a in ContactAction)
-            raise ScenarioError(f"{where}: field 'action' must be one of {choices}, got {entry.get('action')!r}") from None
+            raise ScenarioError(f"{locate('action')}: field 'action' must be one of {choices}, got {entry.get('action')!r}") from None
         return ContactEvent(float(t), name, action)
     raise ScenarioError(f"{where}: an event needs an 'effector' (pose) or a 'contact' (action) field")
 
 
-def _no_unknown(entry: dict, allowed: set[str], where: str) -> None:
+def _no_unknown(entry: dict, allowed: set[str], locate: _Locator) -> None:
     unknown = sorted(set(entry) - allowed)
     if unknown:
-        raise ScenarioError(f"{where}: unknown field {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
+        raise ScenarioError(f"{locate(unknown[0])}: unknown field {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
 
 
-def _name(value, field: str, where: str, effectors: list[str] | None) -> str:
+def _name(value, field: str, locate: _Locator, effectors: list[str] | None) -> str:
     if not isinstance(value, str):
-        raise ScenarioError(f"{where}: field {field!r} must be an effector name")
+        raise ScenarioError(f"{locate(field)}: field {field!r} must be an effector name")
     if effectors is not None and value not in effectors:
-        raise ScenarioError(f"{where}: field {field!r}: unknown effector {value!r}; the robot has {effectors}")
+        raise ScenarioError(f"{locate(field)}: field {field!r}: unknown effector {value!r}; the robot has {effectors}")
     return value
 
 
-def _vector(entry: dict, field: str, size: int, where: str) -> tuple[float, ...] | None:
+def _vector(entry: dict, field: str, size: int, locate: _Locator) -> tuple[float, ...] | None:
     if field not in entry:
         return None
     value = entry[field]
@@ -156,7 +178,7 @@ def _vector(entry: dict, field: str, size: int, where: str) -> tuple[float, ...]
         or len(value) != size
         or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value)
     ):
-        raise ScenarioError(f"{where}: field {field!r} must be {size} finite numbers, got {value!r}")
+        raise ScenarioError(f"{locate(field)}: field {field!r} must be {size} finite numbers, got {value!r}")
     return tuple(float(x) for x in value)
 
 

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import pytest
 
+from seiko.feasibility import FeasibilityChecker, FeasibilityReport
 from seiko.preset import Preset, load_preset
+from seiko.retargeter import Retargeter
 from seiko.robot import Robot
+
+DT = 0.002
 
 
 @pytest.fixture(scope="session")
@@ -16,3 +22,38 @@ def talos_preset() -> Preset:
 @pytest.fixture(scope="session")
 def talos_robot(talos_preset: Preset) -> Robot:
     return talos_preset.robot()
+
+
+@pytest.fixture
+def talos(talos_preset: Preset, talos_robot: Robot) -> Retargeter:
+    """A Talos retargeter, reset in its default posture (feet in contact)."""
+    retargeter = Retargeter(talos_preset, robot=talos_robot)
+    assert retargeter.reset()
+    return retargeter
+
+
+StepChecked = Callable[[Retargeter, float], list[FeasibilityReport]]
+
+
+@pytest.fixture
+def step_checked() -> StepChecked:
+    """``step_checked(retargeter, seconds)``: run the loop, checking every state independently.
+
+    Fails the test on any QP failure or feasibility violation; returns the reports.
+    """
+    checkers: dict[int, FeasibilityChecker] = {}
+
+    def run(retargeter: Retargeter, seconds: float, on_step=None) -> list[FeasibilityReport]:
+        checker = checkers.setdefault(id(retargeter.robot), FeasibilityChecker(retargeter.robot))
+        reports = []
+        for _ in range(int(round(seconds / DT))):
+            if on_step is not None:
+                on_step(retargeter)
+            result = retargeter.update(DT)
+            assert result.ok, f"t={retargeter.time:.3f}: {result.fault}"
+            report = checker.check(retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples())
+            assert report.feasible, f"t={retargeter.time:.3f}: {report.summary()}"
+            reports.append(report)
+        return reports
+
+    return run

@@ -20,7 +20,8 @@ may have been lowered), plan from ``(p, v)`` to ``(input, 0)``, and move along t
 input in the minimum time and stops on it exactly, without overshoot.
 
 The per-component loops use plain floats: for three components this is several times cheaper
-than numpy, whose per-call overhead dominates on 3-vectors.
+than numpy, whose per-call overhead dominates on 3-vectors. The filter step is the planner
+specialised to ``v1 = 0``; the tests check it against ``TrajectoryBangBangAcc``.
 """
 
 from __future__ import annotations
@@ -63,27 +64,35 @@ def _plan(d: float, v0: float, v1: float, max_vel: float, max_acc: float):
     return s * max_acc, s * w_peak, (w_peak - w0) / max_acc, t_cruise, (w_peak - w1) / max_acc
 
 
-def _evaluate(p0: float, v0: float, p1: float, v1: float, plan, t: float):
-    """``(position, velocity)`` at time ``t ≥ 0`` along ``plan`` (from ``_plan``)."""
-    a, vp, t1, t2, t3 = plan
-    if t < t1:
-        return p0 + t * (v0 + 0.5 * a * t), v0 + a * t
-    p = p0 + 0.5 * (v0 + vp) * t1
-    t -= t1
-    if t < t2:
-        return p + vp * t, vp
-    p += vp * t2
-    t -= t2
-    if t < t3:
-        return p + t * (vp - 0.5 * a * t), vp - a * t
-    # Past the end, continue from the exact goal so that a converged filter sits on its input.
-    return p1 + v1 * (t - t3), v1
-
-
 def _step(p: float, v: float, goal: float, max_vel: float, max_acc: float, dt: float):
-    """One filter step of one component: plan (p, clamp(v)) → (goal, 0) and advance by ``dt``."""
+    """One filter step of one component: plan (p, clamp(v)) → (goal, 0) and advance by ``dt``.
+
+    This is ``_plan`` specialised to ``v1 = 0`` (which has no detour case) and evaluated at
+    ``dt``, inlined since it runs six times per effector and cycle.
+    """
     v = min(max(v, -max_vel), max_vel)
-    return _evaluate(p, v, goal, 0.0, _plan(goal - p, v, 0.0, max_vel, max_acc), dt)
+    d = goal - p
+    s = 1.0 if d >= 0.5 * v * abs(v) / max_acc else -1.0
+    w0 = s * v
+    w_peak = max(math.sqrt(max(max_acc * s * d + 0.5 * w0 * w0, 0.0)), w0, 0.0)
+    t_cruise = 0.0
+    if w_peak > max_vel:
+        w_peak = max_vel
+        t_cruise = max(s * d - (max_vel * max_vel - 0.5 * w0 * w0) / max_acc, 0.0) / max_vel
+    a = s * max_acc
+    t1 = (w_peak - w0) / max_acc
+    if dt < t1:
+        return p + dt * (v + 0.5 * a * dt), v + a * dt
+    vp = s * w_peak
+    p += 0.5 * (v + vp) * t1
+    dt -= t1
+    if dt < t_cruise:
+        return p + vp * dt, vp
+    p += vp * t_cruise
+    dt -= t_cruise
+    if dt < w_peak / max_acc:
+        return p + dt * (vp - 0.5 * a * dt), vp - a * dt
+    return goal, 0.0
 
 
 class TrajectoryBangBangAcc:
@@ -99,32 +108,30 @@ class TrajectoryBangBangAcc:
         _check_limits(max_vel, max_acc)
         self.p0, self.v0, self.p1, self.v1 = float(p0), float(v0), float(p1), float(v1)
         self.max_vel, self.max_acc = float(max_vel), float(max_acc)
-        # Constant-acceleration pieces as (start time, position, velocity, acceleration).
-        self._segments: list[tuple[float, float, float, float]] = []
-        t, p, v = 0.0, self.p0, self.v0
+        # The profile as constant-acceleration pieces (acceleration, duration), in order.
+        pieces = []
+        p, v = self.p0, self.v0
         if abs(v) > max_vel:
             v_in = math.copysign(max_vel, v)
-            t = self._append(t, p, v, -math.copysign(max_acc, v), (abs(v) - max_vel) / max_acc)
-            p, v = p + 0.5 * (self.v0 + v_in) * t, v_in
+            t_in = (abs(v) - max_vel) / max_acc
+            pieces.append((-math.copysign(max_acc, v), t_in))
+            p, v = p + 0.5 * (v + v_in) * t_in, v_in
         p_out, v_out, t_out = self.p1, self.v1, 0.0
         if abs(self.v1) > max_vel:
             v_out = math.copysign(max_vel, self.v1)
             t_out = (abs(self.v1) - max_vel) / max_acc
             p_out = self.p1 - 0.5 * (v_out + self.v1) * t_out
-        a, vp, t1, t2, t3 = _plan(p_out - p, v, v_out, max_vel, max_acc)
-        for acc, length in ((a, t1), (0.0, t2), (-a, t3)):
-            t_next = self._append(t, p, v, acc, length)
-            p, v = p + (t_next - t) * (v + 0.5 * acc * (t_next - t)), v + acc * (t_next - t)
-            t = t_next
-        t = self._append(t, p_out, v_out, math.copysign(max_acc, self.v1), t_out)
+        a, _, t1, t2, t3 = _plan(p_out - p, v, v_out, max_vel, max_acc)
+        pieces += [(a, t1), (0.0, t2), (-a, t3), (math.copysign(max_acc, self.v1), t_out)]
+        # Segments as (start time, position, velocity, acceleration).
+        self._segments: list[tuple[float, float, float, float]] = []
+        t, p, v = 0.0, self.p0, self.v0
+        for acc, length in pieces:
+            if length > 0.0:
+                self._segments.append((t, p, v, acc))
+                t, p, v = t + length, p + length * (v + 0.5 * acc * length), v + acc * length
         self.duration = t
         self._starts = [segment[0] for segment in self._segments]
-
-    def _append(self, t: float, p: float, v: float, acc: float, length: float) -> float:
-        if length > 0.0:
-            self._segments.append((t, p, v, acc))
-            return t + length
-        return t
 
     def state(self, t: float) -> tuple[float, float, float]:
         """``(position, velocity, acceleration)`` at time ``t``."""
@@ -267,7 +274,7 @@ class FilterBangBangAccRotation(_Limits):
         """Advance the state by ``dt`` towards the rotation matrix ``target``; return a copy."""
         if self._rot is None:
             self.reset(target)
-        remaining = pin.log3(target @ self._rot.T).tolist()
+        remaining = pin.log3(np.asarray(target, dtype=float) @ self._rot.T).tolist()
         dt = max(dt, 0.0)
         vmax, amax = self._max_vel, self._max_acc
         step, omega = [], []

@@ -125,7 +125,8 @@ def clamp_position_into_sphere(center: np.ndarray, radius: float, point: np.ndar
 
 
 def clamp_orientation_into_sphere(center: np.ndarray, radius: float, point: np.ndarray) -> np.ndarray:
-    """Geodesic projection: ``exp3(radius·unit(w)) · center`` if ``|w| > radius``, ``w = log3(point·centerᵀ)``."""
+    """Geodesic projection onto the ball: ``exp3(radius·unit(w)) · center`` if ``|w| > radius``,
+    with ``w = log3(point · centerᵀ)``."""
     center = np.asarray(center, dtype=float)
     point = np.array(point, dtype=float)
     w = pin.log3(point @ center.T)

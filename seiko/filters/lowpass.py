@@ -21,12 +21,19 @@ def lowpass_alpha(cutoff_hz: float, dt: float) -> float:
     return min(max((1.0 - half_omega_dt) / (1.0 + half_omega_dt), 0.0), 1.0)
 
 
+def _read_only(value):
+    # The state is replaced, never modified, on update; read-only so callers cannot corrupt it.
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    return value
+
+
 def _copy(value):
-    return np.array(value, dtype=float) if np.ndim(value) else float(value)
+    return _read_only(np.array(value, dtype=float)) if np.ndim(value) else float(value)
 
 
 class LowPass:
-    """``y ← α y + (1 − α) u`` on a float or a numpy array.
+    """``y ← α y + (1 − α) u`` on a float or a numpy array (returned read-only).
 
     Until the first ``update`` (or a ``reset(value)``) the filter is uninitialized and the first
     input is taken as the state, so that no step from an arbitrary initial value is filtered.
@@ -54,7 +61,8 @@ class LowPass:
             self._value = _copy(u)
         else:
             # Same as α y + (1 − α) u, but a state equal to its input stays bit-exact.
-            self._value = self._value + (1.0 - lowpass_alpha(self.cutoff_hz, dt)) * (u - self._value)
+            gain = 1.0 - lowpass_alpha(self.cutoff_hz, dt)
+            self._value = _read_only(self._value + gain * (u - self._value))
         return self._value
 
 

@@ -65,7 +65,7 @@ class PoseCommandProcessing:
         self.rotation = _IDENTITY
         self._offset_p = _ZERO
         self._offset_R = _IDENTITY
-        self._yaw = _IDENTITY
+        self._yaw_T = _IDENTITY
         self._rp_T = _IDENTITY
 
     def reset(self, raw_p: np.ndarray, raw_R: np.ndarray) -> None:
@@ -83,11 +83,10 @@ class PoseCommandProcessing:
             return self.position, self.rotation
         if not self.is_integrating:
             # The offset is frozen from the press on, so split it once per press.
-            self._yaw, r_rp = yaw_split(self._offset_R)
-            self._rp_T = r_rp.T
-        yaw_T = self._yaw.T
-        self.position = yaw_T @ (self.scaling_lin * (np.asarray(raw_p, dtype=float) - self._offset_p))
-        self.rotation = yaw_T @ np.asarray(raw_R, dtype=float) @ self._rp_T
+            r_yaw, r_rp = yaw_split(self._offset_R)
+            self._yaw_T, self._rp_T = r_yaw.T, r_rp.T
+        self.position = self._yaw_T @ (self.scaling_lin * (np.asarray(raw_p, dtype=float) - self._offset_p))
+        self.rotation = self._yaw_T @ np.asarray(raw_R, dtype=float) @ self._rp_T
         self.position.flags.writeable = False
         self.rotation.flags.writeable = False
         self.is_integrating = True
@@ -245,8 +244,9 @@ class FilterPoseCommand:
         if params.use_raw_vr_pose:
             self._update_relative(dt, is_clutch, raw_p, raw_R, v_lin, v_ang, center_p, center_R)
         else:
-            self._anchor_p = self._target_p = clamp_position_into_sphere(center_p, params.clamp_radius_lin, raw_p)
-            self._anchor_R = self._target_R = clamp_orientation_into_sphere(center_R, params.clamp_radius_ang, raw_R)
+            self._anchor_p = clamp_position_into_sphere(center_p, params.clamp_radius_lin, raw_p)
+            self._anchor_R = clamp_orientation_into_sphere(center_R, params.clamp_radius_ang, raw_R)
+            self._target_p, self._target_R = self._anchor_p, self._anchor_R
             # A later switch to relative mode then starts from this target, clutch released.
             self._processing_started = False
             self._processing.is_integrating = False
@@ -269,11 +269,15 @@ class FilterPoseCommand:
         if params.is_local_frame:
             delta_lin = center_R @ delta_lin
             delta_ang = center_R @ delta_ang
-        self._anchor_p = clamp_position_update_into_sphere(center_p, params.clamp_radius_lin, self._anchor_p, delta_lin)
-        self._anchor_R = clamp_orientation_update_into_sphere(center_R, params.clamp_radius_ang, self._anchor_R, delta_ang)
+        self._anchor_p = clamp_position_update_into_sphere(
+            center_p, params.clamp_radius_lin, self._anchor_p, delta_lin
+        )
+        self._anchor_R = clamp_orientation_update_into_sphere(
+            center_R, params.clamp_radius_ang, self._anchor_R, delta_ang
+        )
         if params.is_local_frame:
             self._target_p = self._anchor_p + center_R @ pos_c
             self._target_R = self._anchor_R @ rot_c
         else:
             self._target_p = self._anchor_p + pos_c
-            self._target_R = rot_c @ self._anchor_R
+            self._target_R = self._anchor_R @ rot_c

@@ -64,8 +64,8 @@ class FilterVelCommand:
 
     @property
     def target(self):
-        """The clamped, unfiltered target, or None before the first update."""
-        return self._target
+        """The clamped, unfiltered target (a copy), or None before the first update."""
+        return None if self._target is None else _as_value(self._target)
 
     @property
     def value(self):
@@ -84,5 +84,6 @@ class FilterVelCommand:
             self._lowpass.reset(state)
             self._bang_bang.reset(state)
         radius = self._params.clamp_radius
-        self._target = _as_value(np.clip(self._target + dt * np.asarray(vel, dtype=float), state - radius, state + radius))
+        moved = self._target + dt * np.asarray(vel, dtype=float)
+        self._target = _as_value(np.clip(moved, state - radius, state + radius))
         return self._bang_bang.update(self._lowpass.update(self._target, dt), dt)

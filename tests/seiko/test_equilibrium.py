@@ -54,10 +54,10 @@ def residual_function(robot: Robot, contacts, world_forces: dict[str, np.ndarray
         fext.clear()
         for contact in contacts:
             if contact.is_plane:
-                fext.add_local(contact.frame_id, contact.wrench[:3], contact.wrench[3:])
+                fext.add_local(contact.frame_id, contact.wrench)
             else:
                 rotation = data.oMf[contact.frame_id].rotation
-                fext.add_local(contact.frame_id, rotation.T @ world_forces[contact.name], np.zeros(3))
+                fext.add_local(contact.frame_id, rotation.T @ world_forces[contact.name])
         return static_residual(model, data, q, fext)
 
     return residual

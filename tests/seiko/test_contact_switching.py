@@ -1,0 +1,119 @@
+"""Making and breaking contacts: rate-limited unloading, release, timeouts, push mode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from seiko.contact import ContactPhase
+from seiko.preset import load_preset
+from seiko.retargeter import Retargeter
+
+DT = 0.002
+
+
+def test_disabling_a_foot_ramps_its_force_releases_it_and_lifts_it(talos, step_checked):
+    foot = talos.seiko.effectors["right_foot"]
+    assert talos.request_contact("right_foot", "disable") is None
+    assert talos.phase("right_foot") is ContactPhase.DISABLING
+    forces, times, released = [], [], []
+
+    def record(r):
+        forces.append(foot.normal_force)
+        times.append(r.time)
+
+    for _ in range(int(12.0 / DT)):
+        record(talos)
+        step_checked(talos, DT)
+        if talos.phase("right_foot") is ContactPhase.DISABLED and not released:
+            released.append(talos.time)
+    assert released, "the foot was never released"
+    forces, times = np.array(forces), np.array(times)
+    # Unloading runs at the configured 60 N/s rate limit (the middle of the ramp is linear).
+    middle = (forces < 350) & (forces > 100)
+    slope = np.polyfit(times[middle], forces[middle], 1)[0]
+    assert slope == pytest.approx(-60.0, rel=0.02)
+    assert np.max(np.abs(np.diff(forces))) <= 60.0 * DT + 1e-6
+    assert foot.normal_force == 0.0 and not foot.enabled
+
+    start, _ = talos.effector_pose("right_foot")
+    talos.set_pose_target("right_foot", start + np.array([0.0, 0.0, 0.05]))
+    reports = step_checked(talos, 3.0)
+    assert talos.effector_pose("right_foot")[0][2] - start[2] == pytest.approx(0.05, abs=2e-3)
+    # Standing on the left foot alone, with its CoP inside the allowed rectangle.
+    for report in reports:
+        (left,) = report.contacts
+        assert left.name == "left_foot" and left.cop_ratio <= 1.0 + 1e-6
+
+
+def test_the_quadruped_lifts_one_leg(step_checked):
+    anymal = Retargeter(load_preset("anymal"))
+    assert anymal.reset()
+    assert anymal.request_contact("lf_foot", "disable") is None
+    step_checked(anymal, 6.0)
+    assert anymal.phase("lf_foot") is ContactPhase.DISABLED
+    start, _ = anymal.effector_pose("lf_foot")
+    anymal.set_pose_target("lf_foot", start + np.array([0.0, 0.0, 0.08]))
+    step_checked(anymal, 4.0)
+    assert anymal.effector_pose("lf_foot")[0][2] - start[2] > 0.07
+    # The three stance feet carry the whole weight.
+    assert sum(c.normal_force for c in anymal.seiko.contacts) == pytest.approx(anymal.robot.mass * 9.81, rel=1e-3)
+
+
+def test_requests_that_make_no_sense_are_refused_with_a_reason(talos):
+    assert "not in contact" in talos.request_contact("left_hand", "disable")
+    assert "already in contact" in talos.request_contact("left_foot", "enable")
+    assert "push mode needs" in talos.request_contact("left_hand", "push_on")
+    assert talos.request_contact("right_foot", "disable") is None
+    assert "already disabling" in talos.request_contact("right_foot", "disable")
+    assert "while disabling" in talos.request_contact("right_foot", "enable")
+    assert "only contact" in talos.request_contact("left_foot", "disable")
+    with pytest.raises(KeyError):
+        talos.request_contact("tail", "enable")
+    with pytest.raises(ValueError):
+        talos.request_contact("left_hand", "grab")
+
+
+def test_a_disable_that_cannot_complete_times_out_and_keeps_the_contact(step_checked):
+    """On two hind feet alone ANYmal cannot stand: unloading a second front foot stalls."""
+    anymal = Retargeter(load_preset("anymal"))
+    anymal.reset()
+    anymal.request_contact("lf_foot", "disable")
+    step_checked(anymal, 4.0)
+    assert anymal.phase("lf_foot") is ContactPhase.DISABLED
+    # Shorter than the default (2 x the unloading time + 3 s) to keep the test quick.
+    anymal.switching.disable_timeout_factor = 0.2
+    anymal.switching.disable_timeout_margin = 1.0
+    assert anymal.request_contact("rf_foot", "disable") is None
+    events = []
+    for _ in range(int(4.0 / DT)):
+        result = anymal.update(DT)
+        assert result.ok
+        events += result.events
+    assert any("rf_foot: disable timed out" in e for e in events), events
+    assert anymal.seiko.effectors["rf_foot"].enabled
+    assert anymal.phase("rf_foot") in (ContactPhase.ENABLING, ContactPhase.ENABLED)
+    step_checked(anymal, 2.0)  # and it goes on, feasible, with the contact kept
+
+
+def test_enabling_a_hand_loads_it_to_its_minimum_then_push_mode_raises_the_force(talos, step_checked):
+    hand = talos.seiko.effectors["left_hand"]
+    talos.set_pose_target("left_hand", np.array([0.45, 0.30, 1.0]))
+    step_checked(talos, 4.0)
+    assert talos.request_contact("left_hand", "enable") is None
+    assert talos.phase("left_hand") is ContactPhase.ENABLING
+    held_at = hand.target_position.copy()
+    step_checked(talos, 2.0)
+    assert talos.phase("left_hand") is ContactPhase.ENABLED
+    assert hand.normal_force >= hand.spec.normal_force[0]
+    assert np.linalg.norm(talos.effector_pose("left_hand")[0] - held_at) < 1e-4
+    # Pushes against the wall (normal -x): the world force points along -x.
+    assert talos.reference().wrenches["left_hand"][0] < -9.0
+
+    before = hand.normal_force
+    assert talos.request_contact("left_hand", "push_on") is None
+    step_checked(talos, 3.0, on_step=lambda r: r.set_normal_force_velocity("left_hand", 8.0))
+    # The push target may run at most 5 N ahead of the force: the force rose by more than that.
+    assert hand.normal_force > before + 10.0
+    assert talos.request_contact("left_hand", "push_off") is None
+    assert np.all(hand.wrench_target == 0.0)

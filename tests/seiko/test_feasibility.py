@@ -1,0 +1,55 @@
+"""The independent feasibility check flags each kind of violation."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.feasibility import FeasibilityChecker
+
+
+def samples(talos):
+    return talos.contact_samples()
+
+
+def test_the_reset_state_is_feasible(talos):
+    report = FeasibilityChecker(talos.robot).check(talos.seiko.q, talos.seiko.tau, samples(talos))
+    assert report.feasible and not report.violations
+    assert [c.name for c in report.contacts] == ["left_foot", "right_foot"]
+
+
+def test_each_violation_is_reported(talos):
+    checker = FeasibilityChecker(talos.robot)
+    q, tau = talos.seiko.q.copy(), talos.seiko.tau.copy()
+    base = samples(talos)
+
+    def check(q=q, tau=tau, contacts=base):
+        return checker.check(q, tau, contacts)
+
+    # A wrench that no longer balances gravity.
+    lighter = [dataclasses.replace(base[0], wrench=base[0].wrench * 0.9), base[1]]
+    assert any("base equilibrium" in v for v in check(contacts=lighter).violations)
+    # Torque above the enforced limit.
+    over = tau.copy()
+    over[3] = talos.robot.limits.torque[3] * 1.01
+    assert any("torque" in v for v in check(tau=over).violations)
+    # A joint outside its limits.
+    out = q.copy()
+    out[7 + 3] = talos.robot.limits.position_upper[3] + 0.01
+    assert any("outside its limits" in v for v in check(q=out).violations)
+    # Slipping, tilting and pulling.
+    for change in ([300.0, 0, 0, 0, 0, 0], [0, 0, 0, 0, -30.0, 0], [0, 0, -1000.0, 0, 0, 0]):
+        bad = [dataclasses.replace(base[0], wrench=base[0].wrench + np.array(change)), base[1]]
+        assert any("stability cone" in v for v in check(contacts=bad).violations), change
+    # A contact that moved from where it was made.
+    moved = [dataclasses.replace(base[0], target_position=base[0].target_position + [0.0, 0.0, 0.01]), base[1]]
+    assert any("contact moved" in v for v in check(contacts=moved).violations)
+    turned = [dataclasses.replace(base[0], target_rotation=pin.rpy.rpyToMatrix(0.0, 0.0, 0.1)), base[1]]
+    assert any("contact rotated" in v for v in check(contacts=turned).violations)
+    # Malformed input.
+    nan = q.copy()
+    nan[0] = np.nan
+    assert not check(q=nan).feasible
+    assert not check(tau=tau[:-1]).feasible

@@ -1,0 +1,88 @@
+"""The command pipeline around the QP: fade-in, ahead positions, clutch, command handling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from seiko.retargeter import Retargeter
+
+DT = 0.002
+
+
+def test_fade_in_ramps_the_motion_up_over_two_seconds(talos):
+    start, _ = talos.effector_pose("left_hand")
+    talos.set_pose_target("left_hand", start + np.array([0.0, 0.0, 0.3]))
+    talos.update(DT)
+    assert np.all(talos.seiko.v == 0.0)  # fade ratio 0 on the first step
+    ratios = []
+    for _ in range(int(2.5 / DT)):
+        talos.update(DT)
+        ratios.append(talos.fade_ratio)
+    assert ratios[int(1.0 / DT)] == pytest.approx(0.5, abs=0.01)
+    assert ratios[-1] == 1.0
+
+
+def test_ahead_positions_extrapolate_six_milliseconds(talos):
+    start, _ = talos.effector_pose("right_hand")
+    talos.set_pose_target("right_hand", start + np.array([0.1, 0.0, 0.1]))
+    for _ in range(1500):
+        talos.update(DT)
+    reference = talos.reference()
+    joints = reference.q[7:]
+    assert np.linalg.norm(reference.v[6:]) > 1e-3
+    assert np.allclose(reference.joint_positions_ahead, joints + 0.006 * reference.v[6:])
+
+
+def test_clutch_moves_the_target_by_the_tracker_displacement(talos, step_checked):
+    hand_start, rotation = talos.effector_pose("left_hand")
+    tracker = np.array([5.0, 5.0, 5.0])  # wherever the VR tracker happens to be
+    talos.set_pose_target("left_hand", tracker, rotation, relative=True, clutch=False)
+    step_checked(talos, 0.5)
+    talos.set_pose_target("left_hand", tracker + [0.3, 0.0, 0.0], rotation, relative=True, clutch=False)
+    step_checked(talos, 1.0)
+    assert np.linalg.norm(talos.effector_pose("left_hand")[0] - hand_start) < 2e-3  # released: no motion
+    talos.set_pose_target("left_hand", tracker + [0.3, 0.0, 0.0], rotation, relative=True, clutch=True)
+    step_checked(talos, 0.2)
+    talos.set_pose_target("left_hand", tracker + [0.3, 0.0, 0.08], rotation, relative=True, clutch=True)
+    step_checked(talos, 4.0)
+    moved = talos.effector_pose("left_hand")[0] - hand_start
+    # Within the posture trade-off of a few mm (posture weight vs hand weight).
+    assert moved[2] == pytest.approx(0.08, abs=1e-2) and abs(moved[0]) < 5e-3
+
+
+def test_pose_commands_do_not_move_a_contact(talos, step_checked):
+    start, _ = talos.effector_pose("left_foot")
+    talos.set_pose_target("left_foot", start + np.array([0.0, 0.0, 0.2]))
+    step_checked(talos, 1.0)
+    assert np.linalg.norm(talos.effector_pose("left_foot")[0] - start) < 1e-6
+
+
+def test_unknown_effectors_raise(talos):
+    with pytest.raises(KeyError, match="left_hand"):
+        talos.set_pose_target("left_hnd", np.zeros(3))
+    with pytest.raises(KeyError):
+        talos.set_velocity_command("tail", np.zeros(3))
+
+
+def test_velocity_commands_move_the_target_and_stop_with_the_command(talos, step_checked):
+    start, _ = talos.effector_pose("right_hand")
+    step_checked(talos, 2.0)  # past the fade-in
+    step_checked(talos, 1.0, on_step=lambda r: r.set_velocity_command("right_hand", [0.0, 0.0, 0.05]))
+    risen = talos.effector_pose("right_hand")[0][2] - start[2]
+    assert 0.02 < risen < 0.06
+    step_checked(talos, 2.0)
+    settled = talos.effector_pose("right_hand")[0][2] - start[2]
+    step_checked(talos, 1.0)
+    assert abs(talos.effector_pose("right_hand")[0][2] - start[2] - settled) < 1e-3
+
+
+def test_reset_from_measured_joints_clamps_them_into_the_limits(talos_preset, talos_robot):
+    retargeter = Retargeter(talos_preset, robot=talos_robot)
+    joints = talos_robot.q_default[7:].copy()
+    i = talos_robot.joint_index("arm_left_4_joint")
+    joints[i] = talos_robot.limits.position_upper[i] + 0.3
+    assert retargeter.reset(joints)
+    assert retargeter.seiko.q[7 + i] == talos_robot.limits.position_upper[i]
+    with pytest.raises(ValueError):
+        retargeter.reset(joints[:-1])

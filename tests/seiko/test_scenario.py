@@ -1,0 +1,84 @@
+"""Scenario files: parsing, validation errors that name the line and field, offline runs."""
+
+from __future__ import annotations
+
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from seiko.offline import run_scenario
+from seiko.retargeter import ContactAction
+from seiko.scenario import ContactEvent, PoseEvent, ScenarioError, load_scenario, parse_scenario
+
+EFFECTORS = ["left_foot", "right_foot", "left_hand", "right_hand"]
+GOOD = """
+robot = "talos"
+dt = 0.002
+duration = 1.0
+
+[[events]]
+t = 0.5
+contact = "right_foot"
+action = "disable"
+
+[[events]]
+t = 0.1
+effector = "left_hand"
+offset = [0.1, 0.0, 0.05]
+"""
+
+
+def test_a_valid_scenario_parses_into_sorted_events():
+    scenario = parse_scenario(GOOD, effectors=EFFECTORS)
+    assert (scenario.robot, scenario.dt, scenario.steps) == ("talos", 0.002, 500)
+    first, second = scenario.events
+    assert isinstance(first, PoseEvent) and first.offset == (0.1, 0.0, 0.05)
+    assert isinstance(second, ContactEvent) and second.action is ContactAction.DISABLE
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (("duration = 1.0", "duration = 1.0\nspeed = 2"), "unknown field 'speed'"),
+        (('action = "disable"', 'action = "lift"'), r"events\[0\] \(line 9\): field 'action'"),
+        (('effector = "left_hand"', 'effector = "left_hnd"'), r"events\[1\] \(line 13\).*unknown effector 'left_hnd'"),
+        (("offset = [0.1, 0.0, 0.05]", "offset = [0.1, 0.0]"), r"line 14.*'offset' must be 3 finite numbers"),
+        (("offset = [0.1, 0.0, 0.05]", 'offset = [0.1, 0.0, 0.05]\nposition = [0, 0, 1]'), "exactly one"),
+        (("t = 0.5", "t = -1"), "field 't'"),
+        (("t = 0.5", "t = 0.5\ncolour = 1"), r"line 8.*unknown field 'colour'"),
+        (("dt = 0.002", "dt = 0"), "field 'dt'"),
+        (('robot = "talos"', "robot = 3"), "field 'robot'"),
+        (('contact = "right_foot"\naction = "disable"', "offset = [1, 2, 3]"), "an event needs"),
+    ],
+)
+def test_malformed_scenarios_name_the_line_and_field(change, message):
+    old, new = change
+    assert old in GOOD
+    with pytest.raises(ScenarioError, match=message):
+        parse_scenario(GOOD.replace(old, new, 1), effectors=EFFECTORS)
+
+
+def test_the_shipped_example_scenario_parses():
+    path = resources.files("seiko") / "scenarios" / "talos_reach_contact_lift.toml"
+    scenario = load_scenario(str(path))
+    assert scenario.robot == "talos" and len(scenario.events) == 5
+
+
+def test_an_offline_run_logs_every_step_and_stays_feasible(talos_preset):
+    scenario = parse_scenario(GOOD, effectors=EFFECTORS)
+    run = run_scenario(scenario, talos_preset)
+    arrays, summary = run.arrays, run.summary
+    assert summary.steps == 500 and summary.failed_steps == 0 and summary.infeasible_steps == 0
+    assert arrays["q"].shape == (500, 35) and arrays["tau"].shape == (500, 28)
+    assert arrays["wrench__left_foot"].shape == (500, 6) and arrays["wrench__left_hand"].shape == (500, 3)
+    assert arrays["target__left_hand"].shape == (500, 7)
+    assert np.allclose(np.linalg.norm(arrays["target__left_hand"][:, 3:], axis=1), 1.0)
+    # Disabling started at 0.5 s: the right foot unloads from then on, never faster than
+    # 60 N/s (slower while the start-up fade-in still scales the rates).
+    force = arrays["wrench__right_foot"][:, 2]
+    start = arrays["t"].searchsorted(0.5)
+    drops = -np.diff(force[start + 1 :])
+    assert np.all(drops > 0.0) and np.all(drops <= 60.0 * 0.002 + 1e-9)
+    assert arrays["enabled__right_foot"].all() and not arrays["enabled__left_hand"].any()
+    assert any("disable right_foot" in e for _, e in summary.events)
