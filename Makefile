@@ -15,7 +15,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: venv
-	$(BIN)/seiko demo
+	$(BIN)/seiko retarget seiko/scenarios/talos_reach_contact_lift.toml
 
 test: venv
 	$(BIN)/python -m pytest
