@@ -280,4 +280,4 @@ class FilterPoseCommand:
             self._target_R = self._anchor_R @ rot_c
         else:
             self._target_p = self._anchor_p + pos_c
-            self._target_R = self._anchor_R @ rot_c
+            self._target_R = rot_c @ self._anchor_R
