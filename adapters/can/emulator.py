@@ -37,7 +37,7 @@ is put on the bus first and one with ``CAN_ERR_RESTARTED`` after, the way the
 Linux kernel reports a controller's bus-off and restart to every socket).
 
 Run in-process (:class:`MotorEmulator`, one thread per channel) or as a
-process::
+process (:class:`EmulatorProcess` starts and stops one)::
 
     python -m adapters.can.emulator --map deploy/can/quadruped_go2_mit.toml \\
         --interface zenoh --listen tcp/127.0.0.1:7447
@@ -49,12 +49,15 @@ import abc
 import argparse
 import logging
 import math
+import os
 import signal
+import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import can
 
@@ -416,6 +419,71 @@ class MotorEmulator:
                     log.warning("emulator: send failed on %s: %s", ch.config.name, exc)
 
 
+_READY = "emulator ready"
+
+
+class EmulatorProcess:
+    """``python -m adapters.can.emulator`` as a child process (context manager).
+
+    Entering starts it and waits until it reports ready (its buses are open);
+    leaving sends SIGTERM and, if it has not exited within 5 s, SIGKILL. The
+    child's output is kept in :attr:`output` for diagnostics.
+    """
+
+    def __init__(
+        self,
+        map_path: str | Path,
+        *,
+        interface: str = "zenoh",
+        channel_prefix: str = "",
+        listen: Sequence[str] = (),
+        connect: Sequence[str] = (),
+        extra_args: Sequence[str] = (),
+        ready_timeout: float = 30.0,
+    ) -> None:
+        self.args = [sys.executable, "-m", "adapters.can.emulator", "--map", str(map_path)]
+        self.args += ["--interface", interface, "--channel-prefix", channel_prefix]
+        self.args += [a for ep in listen for a in ("--listen", ep)]
+        self.args += [a for ep in connect for a in ("--connect", ep)]
+        self.args += list(extra_args)
+        self.ready_timeout = ready_timeout
+        self.output: list[str] = []
+        self._ready = threading.Event()
+        self.process: subprocess.Popen[str] | None = None
+
+    def __enter__(self) -> EmulatorProcess:
+        root = str(Path(__file__).resolve().parents[2])  # the package may not be installed
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
+        self.process = subprocess.Popen(
+            self.args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
+        )
+        threading.Thread(target=self._read, daemon=True).start()
+        if not self._ready.wait(self.ready_timeout) or self.process.poll() is not None:
+            self.__exit__()
+            raise RuntimeError("emulator process did not become ready:\n" + "".join(self.output))
+        return self
+
+    def _read(self) -> None:
+        assert self.process is not None and self.process.stdout is not None
+        for line in self.process.stdout:  # drained to the end, so the child never blocks on a full pipe
+            self.output.append(line)
+            if line.startswith(_READY):
+                self._ready.set()
+        self._ready.set()  # exited: stop waiting
+
+    def __exit__(self, *exc: object) -> None:
+        if self.process is None:
+            return
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self.process = None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry: serve the motors of a joint map until SIGINT/SIGTERM."""
     p = argparse.ArgumentParser(prog="python -m adapters.can.emulator", description=__doc__.splitlines()[0])
@@ -440,7 +508,7 @@ def main(argv: list[str] | None = None) -> int:
     emulator = MotorEmulator(jm, physics=MotorPhysics(args.inertia, args.damping), channels=args.channels)
     emulator.start()
     try:
-        print(f"emulator ready: {len(emulator.motors)} motors", flush=True)
+        print(f"{_READY}: {len(emulator.motors)} motors", flush=True)
         stop.wait()
     finally:
         emulator.stop()

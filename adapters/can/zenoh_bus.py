@@ -39,9 +39,12 @@ JSON5 Zenoh config file used instead of the defaults; ``listen``/``connect``
 still override it when given), ``key_prefix``, ``rx_queue_size`` (frames kept
 when nobody reads; the oldest are dropped, like a socket buffer).
 
-Publishing uses priority REAL_TIME, express (no batching) and congestion
-control BLOCK: like a CAN controller, a full link delays frames rather than
-silently dropping them. ``send``'s timeout is therefore not applied.
+Publishing uses priority REAL_TIME and congestion control BLOCK: like a CAN
+controller, a full link delays frames rather than silently dropping them
+(``send``'s timeout is therefore not applied). Express is off so Zenoh may
+batch frames sent in a burst: measured across two processes on loopback, a
+command → reply round trip took the same (~350 µs median) either way, while
+12 joints at 1 kHz (24 k frames/s) ran faster with batching.
 """
 
 from __future__ import annotations
@@ -218,7 +221,7 @@ class ZenohCanBus(can.BusABC):
             self.key,
             congestion_control=zenoh.CongestionControl.BLOCK,
             priority=zenoh.Priority.REAL_TIME,
-            express=True,
+            express=False,
         )
         self._sub = self._session.declare_subscriber(self.key, self._on_sample)
         super().__init__(channel=channel, can_filters=can_filters, **kwargs)

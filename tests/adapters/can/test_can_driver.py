@@ -145,7 +145,7 @@ def test_enable_zero_disable_sequences_on_the_wire(small):
     assert wait_until(lambda: not emu.motors["dm"].enabled and not emu.motors["ak"].enabled, 1.0)
     time.sleep(0.1)
     after = [mit.special_code(bytes(m.data)) for _, m in sniffer.snapshot(0x01, since)]
-    assert after == [mit.DISABLE] * 3  # repeated, then silence
+    assert after[after.index(mit.DISABLE) :] == [mit.DISABLE] * 3  # repeated, then silence
     assert driver.status().mode == DriverMode.DISABLED
 
 

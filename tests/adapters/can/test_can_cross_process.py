@@ -1,0 +1,84 @@
+"""Driver in this process, emulated motors in a child process, frames over the Zenoh CAN interface."""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+from can_testlib import DEPLOY, free_port
+
+from adapters.can.driver import CanJointDriver, DriverMode, JointMode
+from adapters.can.emulator import EmulatorProcess
+from adapters.can.joint_map import load_joint_map
+
+pytestmark = pytest.mark.integration
+
+MAP = DEPLOY / "quadruped_go2_mit.toml"
+
+
+def test_quadruped_over_zenoh_across_processes(prefix):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    # 500 Hz leaves CPU headroom for two Python processes on a 2-core box; bench.run measures 1 kHz.
+    jm = (
+        load_joint_map(MAP)
+        .with_buses("zenoh", prefix, connect=[endpoint])
+        .with_driver(rate_hz=500.0, reply_timeout=0.1, command_timeout=0.3)
+    )
+    lo = np.array([j.position_limits[0] for j in jm.joints])
+    with EmulatorProcess(MAP, interface="zenoh", channel_prefix=prefix, listen=[endpoint]) as child:
+        with CanJointDriver(jm) as driver:
+            assert driver.enable(timeout=10.0), driver.status().faults  # re-sends enable until routes exist
+            center = np.maximum(driver.state().positions, lo + 0.3)
+            worst = np.zeros(12)
+            t0 = time.monotonic()
+            while (t := time.monotonic() - t0) < 2.5:
+                w = 2 * math.pi
+                driver.command(center + 0.2 * math.sin(w * t), np.full(12, 0.2 * w * math.cos(w * t)))
+                time.sleep(0.002)
+                if t > 0.7:
+                    now = time.monotonic() - t0
+                    worst = np.maximum(worst, np.abs(driver.state().positions - (center + 0.2 * math.sin(w * now))))
+            timing = driver.status().timing
+            print(
+                f"\n12 joints over zenoh, emulator in a child process: {timing.rate_hz:.0f} Hz (target 500), "
+                f"p99 period {timing.period_p99 * 1e3:.2f} ms; max tracking error {worst.max():.4f} rad"
+            )
+            assert worst.max() < 0.05, dict(zip(driver.joint_names, worst.round(4)))
+            assert driver.status().faults == {}
+
+            # the motors' process dies: every joint faults, the loop carries on
+            child.process.send_signal(signal.SIGKILL)
+            child.process.wait(timeout=5)
+            hold = driver.state().positions
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 2.0:
+                driver.command(hold)
+                if all(j.mode == JointMode.FAULT for j in driver.status().joints):
+                    break
+                time.sleep(0.002)
+            st = driver.status()
+            assert all(j.mode == JointMode.FAULT and "no feedback" in j.fault for j in st.joints)
+            assert st.mode == DriverMode.ENABLED  # commands keep coming: no watchdog, just faults
+
+            # new motors on the same endpoint (power-cycled, disabled): Zenoh reconnects, the driver re-enables
+            with EmulatorProcess(MAP, interface="zenoh", channel_prefix=prefix, listen=[endpoint]):
+                t_restart = time.monotonic()
+                recovered = False
+                while not recovered and time.monotonic() - t_restart < 20.0:
+                    driver.command(hold)
+                    recovered = all(j.mode == JointMode.ACTIVE for j in driver.status().joints)
+                    time.sleep(0.002)
+                print(f"recovered after the motors' process restart in {time.monotonic() - t_restart:.2f} s")
+                assert recovered, driver.status().faults
+                assert all(j.recoveries >= 1 for j in driver.status().joints)
+
+
+def test_emulator_process_reports_a_bad_map(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[channels.can0]\ninterface = 'virtual'\n")
+    with pytest.raises(RuntimeError, match="joints: must be a non-empty array"):
+        with EmulatorProcess(bad, interface="virtual", ready_timeout=30.0):
+            pass
