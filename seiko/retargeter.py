@@ -228,6 +228,19 @@ class Retargeter:
             reason = self.switching.set_push(name, action is ContactAction.PUSH_ON)
         return reason
 
+    def freeze(self) -> None:
+        """Hold every free effector where it is now (the operator is gone or silent).
+
+        Targets become the current effector poses, velocity commands are dropped; the filters
+        bring the motion to rest smoothly.
+        """
+        for name, effector in self.seiko.effectors.items():
+            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+            self.switching.set_normal_force_velocity(name, 0.0)
+            if not effector.enabled:
+                position, rotation = self.seiko.effector_pose(name)
+                self.commands[name] = PoseCommand(position, rotation)
+
     def set_normal_force_velocity(self, name: str, velocity: float) -> None:
         """Push mode: change the commanded normal force at ``velocity`` N/s (next update)."""
         self._check_effector(name)

@@ -22,6 +22,30 @@ def _bench(args: argparse.Namespace) -> int:
     return main(args.robot, args.solver, args.json, args.steps)
 
 
+def _robot(args: argparse.Namespace) -> int:
+    from services.robot import main
+
+    return main(args)
+
+
+def _operator(args: argparse.Namespace) -> int:
+    from services.operator import main
+
+    return main(args)
+
+
+def _adapter(args: argparse.Namespace) -> int:
+    from services.adapter_cli import main
+
+    return main(args)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from services.demo import main
+
+    return main(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="seiko", description="Feasible multi-contact teleoperation (SEIKO)")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -39,6 +63,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=3000, help="timed steps per configuration")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_bench)
+
+    from services import adapter_cli, demo, operator, robot
+
+    p = sub.add_parser("robot", help="the robot-side service: SEIKO at a fixed rate over Zenoh")
+    robot.add_arguments(p)
+    p.set_defaults(func=_robot)
+
+    p = sub.add_parser("operator", help="the operator-side process")
+    operator.add_arguments(p)
+    p.set_defaults(func=_operator)
+
+    p = sub.add_parser("adapter", help="an adapter: simulated robot or CAN drives")
+    adapter_cli.add_arguments(p)
+    p.set_defaults(func=_adapter)
+
+    p = sub.add_parser("demo", help="robot + simulated robot + scripted operator on this machine")
+    demo.add_arguments(p)
+    p.set_defaults(func=_demo)
     return parser
 
 

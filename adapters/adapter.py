@@ -1,0 +1,187 @@
+"""The adapter node: references in, joint commands out, measured state back.
+
+An adapter runs a fixed-rate loop around a *backend* (a simulated robot or hardware drivers):
+
+1. take the newest ``reference`` (arrival timed in the subscriber callback, for latency);
+2. watchdog: without a fresh reference for ``watchdog_timeout`` the backend goes safe
+   (``hold``: a simulator keeps its last command, hardware goes to damping);
+3. otherwise command ``joint_positions_ahead`` (and the reference torques as feed-forward),
+   clamped into the joint limits and changed by at most ``max_velocity · dt`` per tick — so
+   that a service restart or a bad reference can never make the joints jump;
+4. step the backend, publish ``joints/state`` (and measured wrenches where it has them).
+
+It declares ``alive/adapter/<id>`` and records the end-to-end latency of every operator command:
+the time from the command's send stamp to the arrival of the first reference carrying it.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import zenoh
+
+from seiko.protocol import JointState, Keys, Kind, ProtocolError, Reference, Sequencer, Wrench, WrenchFrame
+from seiko.rate_loop import RateLoop, percentiles
+
+log = logging.getLogger("seiko.adapter")
+
+
+@dataclass
+class Measurement:
+    positions: np.ndarray
+    velocities: np.ndarray
+    torques: np.ndarray
+    base_pose: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [x y z qx qy qz qw] or empty
+    wrenches: dict[str, np.ndarray] = field(default_factory=dict)  # effector → world [f; τ] on the robot
+
+
+class Backend(Protocol):
+    """What an adapter drives. All vectors are in the robot's joint order."""
+
+    def command(self, positions: np.ndarray, torques: np.ndarray, reference: Reference) -> None:
+        """Track these joint positions (rad) with these feed-forward torques (Nm)."""
+
+    def hold(self) -> None:
+        """Watchdog: no fresh reference. Go to the backend's safe mode."""
+
+    def step(self, dt: float) -> Measurement:
+        """Advance one tick (simulate, or exchange frames with the drives) and measure."""
+
+
+@dataclass
+class AdapterConfig:
+    rate: float = 1000.0  # Hz
+    watchdog_timeout: float = 0.1  # s
+    identity: str = "adapter"
+
+
+class AdapterNode:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys: Keys,
+        backend: Backend,
+        position_lower: np.ndarray,
+        position_upper: np.ndarray,
+        max_velocity: np.ndarray,
+        config: AdapterConfig = AdapterConfig(),
+    ) -> None:
+        self.session = session
+        self.keys = keys
+        self.backend = backend
+        self.lower, self.upper = np.asarray(position_lower), np.asarray(position_upper)
+        self.max_velocity = np.asarray(max_velocity)
+        self.config = config
+        self.sequencer = Sequencer(f"adapter/{config.identity}")
+        self._lock = threading.Lock()
+        self._latest: tuple[bytes, float] | None = None
+        self.latencies: deque[float] = deque(maxlen=200_000)
+        self._last_command_seq = 0
+        self.received = 0
+        self.malformed = 0
+        self.watchdog_trips = 0
+        self.holding = True
+        self._commanded: np.ndarray | None = None
+        self._last_reference_time = -np.inf
+        self._subscriber = session.declare_subscriber(keys.reference, self._on_reference)
+        self._state_pub = self._declare(keys.joints_state)
+        self._wrench_pubs: dict[str, zenoh.Publisher] = {}
+        self._token = session.liveliness().declare_token(keys.alive("adapter", config.identity))
+
+    def _declare(self, key: str) -> zenoh.Publisher:
+        # Measurement streams (protocol QoS "joints/state", "wrench"): newest wins, no batching.
+        return self.session.declare_publisher(
+            key, congestion_control=zenoh.CongestionControl.DROP, priority=zenoh.Priority.REAL_TIME, express=True
+        )
+
+    def _on_reference(self, sample: zenoh.Sample) -> None:
+        arrival = time.time()
+        with self._lock:
+            self._latest = (sample.payload.to_bytes(), arrival)
+
+    def _take_reference(self) -> Reference | None:
+        with self._lock:
+            latest, self._latest = self._latest, None
+        if latest is None:
+            return None
+        payload, arrival = latest
+        try:
+            reference = Reference.decode(payload)
+        except ProtocolError as error:
+            self.malformed += 1
+            log.warning("malformed reference dropped: %s", error)
+            return None
+        if reference.joint_positions_ahead.shape != self.lower.shape:
+            self.malformed += 1
+            log.warning("reference for %d joints, this adapter drives %d", reference.tau.shape[0], self.lower.shape[0])
+            return None
+        self.received += 1
+        if reference.command_seq and reference.command_seq != self._last_command_seq:
+            self._last_command_seq = reference.command_seq
+            self.latencies.append(arrival - reference.command_stamp)
+        self._last_reference_time = time.perf_counter()
+        return reference
+
+    def tick(self, dt: float) -> Measurement:
+        reference = self._take_reference()
+        fresh = time.perf_counter() - self._last_reference_time < self.config.watchdog_timeout
+        if reference is not None:
+            target = np.clip(reference.joint_positions_ahead, self.lower, self.upper)
+            if self._commanded is not None:
+                step = self.max_velocity * dt
+                target = np.clip(target, self._commanded - step, self._commanded + step)
+            self._commanded = target
+            self.backend.command(target, reference.tau, reference)
+            if self.holding:
+                log.info("references flowing: tracking")
+            self.holding = False
+        elif not fresh and not self.holding:
+            self.watchdog_trips += 1
+            self.holding = True
+            log.warning("no reference for %.0f ms: holding", self.config.watchdog_timeout * 1e3)
+            self.backend.hold()
+        measurement = self.backend.step(dt)
+        header = self.sequencer.header(Kind.JOINT_STATE)
+        self._state_pub.put(
+            JointState(header, measurement.positions, measurement.velocities, measurement.torques, measurement.base_pose).encode()
+        )
+        for name, wrench in measurement.wrenches.items():
+            publisher = self._wrench_pubs.get(name)
+            if publisher is None:
+                publisher = self._wrench_pubs[name] = self._declare(self.keys.wrench(name))
+            publisher.put(Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, wrench).encode())
+        return measurement
+
+    def run(self, stop: threading.Event) -> dict:
+        loop = RateLoop(self.config.rate)
+        dt = 1.0 / self.config.rate
+        while not stop.is_set():
+            loop.wait()
+            try:
+                self.tick(dt)
+            except Exception:  # noqa: BLE001 - keep driving; the watchdog makes it safe
+                log.exception("adapter tick failed")
+        latency50, latency99 = percentiles(self.latencies)
+        return {
+            "ticks": loop.ticks,
+            "overruns": loop.overruns,
+            "references": self.received,
+            "malformed": self.malformed,
+            "watchdog_trips": self.watchdog_trips,
+            "commands_seen": len(self.latencies),
+            "latency_ms": [latency50 * 1e3, latency99 * 1e3],
+            "period_jitter_p99_us": loop.jitter_p99() * 1e6,
+        }
+
+    def close(self) -> None:
+        for entity in (self._subscriber, self._state_pub, self._token, *self._wrench_pubs.values()):
+            try:
+                entity.undeclare()
+            except Exception:  # noqa: BLE001
+                pass

@@ -1,0 +1,1 @@
+"""Simulated robots: ``kinematic`` (ideal tracking) and ``mujoco`` (physics)."""

@@ -1,0 +1,59 @@
+"""``seiko adapter sim|can``: run an adapter process for a robot preset."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import threading
+
+from adapters.adapter import AdapterConfig, AdapterNode
+from seiko.preset import load_preset
+from seiko.protocol import Keys
+from services import session as zsession
+
+log = logging.getLogger("seiko.adapter")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("kind", choices=["sim"], help="sim: a simulated robot")
+    parser.add_argument("--preset", default="talos", help="robot preset (default: talos)")
+    parser.add_argument("--backend", default="kinematic", choices=["kinematic"], help="simulation backend")
+    parser.add_argument("--rate", type=float, default=1000.0, help="loop rate, Hz (default: 1000)")
+    parser.add_argument("--watchdog", type=float, default=0.1, help="s without a reference before holding")
+    parser.add_argument("--name", default="sim", help="adapter identity (default: sim)")
+    parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
+    zsession.add_arguments(parser, robot_side=False)
+
+
+def main(args: argparse.Namespace) -> int:
+    preset = load_preset(args.preset)
+    robot = preset.robot()
+    from adapters.sim.kinematic import KinematicBackend
+
+    backend = KinematicBackend(robot.q_default[robot.nq_base :])
+    model = robot.model
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    session = zsession.open_session(args)
+    node = AdapterNode(
+        session,
+        Keys(args.robot_id),
+        backend,
+        model.lowerPositionLimit[robot.nq_base :],
+        model.upperPositionLimit[robot.nq_base :],
+        model.velocityLimit[robot.nv_base :],
+        AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name),
+    )
+    try:
+        summary = node.run(stop)
+    finally:
+        node.close()
+        zsession.close_session(session)
+    log.info("adapter stopped: %s", json.dumps(summary))
+    if args.summary:
+        with open(args.summary, "w") as handle:
+            json.dump(summary, handle, indent=2)
+    return 0

@@ -1,0 +1,130 @@
+"""``seiko demo``: the whole stack on one machine, over Zenoh on loopback.
+
+It starts the robot service, a simulated robot (adapter) and a scripted operator playing the
+shipped scenario (reach far beyond feasibility, make a hand contact, lift a foot) as separate
+processes, waits for the script to end, stops everything and prints a summary: control steps,
+solve time, end-to-end latency (operator send → reference at the adapter), loop jitter, the worst
+feasibility margins and the fault count.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from importlib import resources
+from pathlib import Path
+
+from seiko.scenario import load_scenario
+
+DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", help=f"scenario file (default: the shipped {DEFAULT_SCENARIO})")
+    parser.add_argument("--backend", default="kinematic", choices=["kinematic"], help="simulated robot")
+    parser.add_argument("--port", type=int, default=0, help="robot service port on 127.0.0.1 (default: a free one)")
+
+
+def _spawn(args: list[str], log_path: Path) -> subprocess.Popen:
+    handle = open(log_path, "w")
+    return subprocess.Popen(
+        [sys.executable, "-m", "services.cli", *args], stdout=handle, stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+def _stop(process: subprocess.Popen, timeout: float = 10.0) -> int:
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            return process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            return process.wait()
+    return process.returncode
+
+
+def main(args: argparse.Namespace) -> int:
+    scenario_path = Path(args.scenario) if args.scenario else Path(str(resources.files("seiko") / "scenarios" / DEFAULT_SCENARIO))
+    scenario = load_scenario(scenario_path)
+    port = args.port or free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    workdir = Path(tempfile.mkdtemp(prefix="seiko-demo-"))
+    net = ["--connect", endpoint]
+    print(f"seiko demo: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), "
+          f"robot service on {endpoint}, logs in {workdir}")
+    robot = _spawn(["robot", "--preset", scenario.robot, "--listen", endpoint, "--summary", str(workdir / "robot.json")],
+                   workdir / "robot.log")
+    adapter = _spawn(["adapter", "sim", "--preset", scenario.robot, "--backend", args.backend, *net,
+                      "--summary", str(workdir / "adapter.json")], workdir / "adapter.log")
+    processes = [robot, adapter]
+    try:
+        time.sleep(1.5)  # the robot initializes from the adapter's first joint state
+        operator = _spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "demo-operator", *net],
+                          workdir / "operator.log")
+        processes.append(operator)
+        start = time.monotonic()
+        while operator.poll() is None:
+            elapsed = time.monotonic() - start
+            print(f"\r  running {elapsed:5.1f} / {scenario.duration:.0f} s", end="", flush=True)
+            if elapsed > scenario.duration + 30:
+                print("\noperator did not finish", file=sys.stderr)
+                break
+            if robot.poll() is not None or adapter.poll() is not None:
+                print("\na process exited early", file=sys.stderr)
+                break
+            time.sleep(0.5)
+        print()
+    finally:
+        codes = [_stop(p) for p in reversed(processes)]
+    try:
+        robot_summary = json.loads((workdir / "robot.json").read_text())
+        adapter_summary = json.loads((workdir / "adapter.json").read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        print(f"summaries missing ({error}); see the logs in {workdir}", file=sys.stderr)
+        for name in ("robot", "adapter", "operator"):
+            log = workdir / f"{name}.log"
+            if log.exists():
+                print(f"--- {name}.log (tail) ---\n" + "\n".join(log.read_text().splitlines()[-15:]), file=sys.stderr)
+        return 1
+    print(format_summary(robot_summary, adapter_summary))
+    operator_log = (workdir / "operator.log").read_text()
+    rejected = operator_log.count("robot rejected")
+    print(f"  operator rejections logged        {rejected}")
+    ok = robot_summary["faults"] == 0 and robot_summary["infeasible"] == 0 and all(c == 0 for c in codes)
+    return 0 if ok else 1
+
+
+def format_summary(robot: dict, adapter: dict) -> str:
+    worst = robot["worst"]
+    rows = [
+        ("control steps", f"{robot['ticks']}  (references published: {robot['published']}, overruns: {robot['overruns']})"),
+        ("step time (retargeting)", "p50 {:.0f} us   p99 {:.0f} us".format(*robot["step_time_us"])),
+        ("QP solve time", "p50 {:.0f} us   p99 {:.0f} us".format(*robot["solve_time_us"])),
+        ("end-to-end latency", "p50 {:.2f} ms   p99 {:.2f} ms   ({} commands)".format(*adapter["latency_ms"], adapter["commands_seen"])),
+        ("loop period jitter", f"p99 {robot['period_jitter_p99_us']:.0f} us"),
+        ("worst torque ratio", f"{worst['torque_ratio']:.4f}"),
+        ("worst friction ratio", f"{worst['friction_ratio']:.4f}"),
+        ("worst CoP ratio", f"{worst['cop_ratio']:.4f}"),
+        ("worst base residual", f"{worst['base_residual']:.2e} N"),
+        ("infeasible references", f"{robot['infeasible']}"),
+        ("faults", f"{robot['faults']}"),
+        ("adapter watchdog trips", f"{adapter['watchdog_trips']}"),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(["summary"] + [f"  {name:<{width}}   {value}" for name, value in rows])
+
+

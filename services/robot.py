@@ -1,0 +1,573 @@
+"""``seiko robot``: the robot-side service — SEIKO at a fixed rate behind Zenoh.
+
+Each tick (default 500 Hz): drain the operator's commands (validated: decodable, from the lease
+holder, newer than the last one, fresh, known effectors, finite, unit quaternions, sane
+magnitudes — anything else is rejected with its reason on ``status``), apply the newest, step
+the retargeter, check the result with the independent feasibility check, publish it on
+``reference`` — or, on any fault, publish the last feasible reference again. ``status`` goes out
+at ~20 Hz; ``info`` and ``control`` (the operator lease) are queryables.
+
+Safety: one operator commands at a time (``control`` lease); losing the lease holder (its
+liveliness token disappears: killed, crashed, or frozen past its lease) or its commands going
+stale freezes every target at the current feasible pose. Nothing that arrives over the network
+can raise out of the loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import threading
+import time
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import zenoh
+
+from seiko.contact import ContactPhase
+from seiko.feasibility import FeasibilityChecker
+from seiko.preset import Preset, load_preset
+from seiko.protocol import (
+    ContactActionCode,
+    ContactCommand,
+    ControlAction,
+    ControlReply,
+    ControlRequest,
+    EffectorCommands,
+    EffectorReference,
+    EffectorStatus,
+    JointState,
+    Keys,
+    Kind,
+    PhaseCode,
+    PoseMode,
+    ProtocolError,
+    Reference,
+    Sequencer,
+    Status,
+    encode_info,
+    peek_header,
+)
+from seiko.rate_loop import RateLoop, percentiles
+from seiko.retargeter import ContactAction, Retargeter
+from services import session as zsession
+
+log = logging.getLogger("seiko.robot")
+
+PHASE_CODES = {
+    ContactPhase.DISABLED: PhaseCode.DISABLED,
+    ContactPhase.ENABLING: PhaseCode.ENABLING,
+    ContactPhase.ENABLED: PhaseCode.ENABLED,
+    ContactPhase.DISABLING: PhaseCode.DISABLING,
+}
+ACTIONS = {
+    ContactActionCode.ENABLE: ContactAction.ENABLE,
+    ContactActionCode.DISABLE: ContactAction.DISABLE,
+    ContactActionCode.PUSH_ON: ContactAction.PUSH_ON,
+    ContactActionCode.PUSH_OFF: ContactAction.PUSH_OFF,
+}
+
+
+@dataclass
+class RobotConfig:
+    preset: str = "talos"
+    robot_id: str = "robot"
+    rate: float = 500.0  # Hz
+    init_timeout: float = 1.0  # s to wait for a measured joint state at start
+    command_timeout: float = 0.5  # s without a command from the lease holder: targets freeze
+    max_command_age: float = 0.5  # s; older stamps are stale (needs synced clocks; 0 disables)
+    velocity_timeout: float = 0.1  # s a streamed velocity keeps acting after its message
+    status_rate: float = 20.0  # Hz
+    solver: str = "daqp"
+    dt_ahead: float = 0.006  # s
+    summary_path: str | None = None
+
+
+class Lease:
+    """Who may command the robot: one operator at a time (thread-safe)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.holder: str | None = None
+        self.alive: set[str] = set()
+        self.changes: list[str] = []
+
+    def acquire(self, sender: str) -> tuple[bool, str]:
+        with self._lock:
+            if self.holder in (None, sender):
+                if self.holder is None:
+                    self.changes.append(f"lease granted to {sender}")
+                self.holder = sender
+                return True, "granted"
+            return False, f"the robot is commanded by {self.holder}"
+
+    def release(self, sender: str) -> tuple[bool, str]:
+        with self._lock:
+            if self.holder != sender:
+                return False, f"{sender} does not hold the lease"
+            self.holder = None
+            self.changes.append(f"lease released by {sender}")
+            return True, "released"
+
+    def liveliness(self, identity: str, alive: bool) -> None:
+        with self._lock:
+            if alive:
+                self.alive.add(identity)
+                return
+            self.alive.discard(identity)
+            if self.holder == identity:
+                self.holder = None
+                self.changes.append(f"operator {identity} lost: lease released, targets frozen")
+
+    def current(self) -> str | None:
+        with self._lock:
+            return self.holder
+
+    def drain_changes(self) -> list[str]:
+        with self._lock:
+            changes, self.changes = self.changes, []
+            return changes
+
+
+class RobotService:
+    def __init__(self, config: RobotConfig, session: zenoh.Session, preset: Preset | None = None) -> None:
+        self.config = config
+        self.session = session
+        self.preset = preset or load_preset(config.preset)
+        self.keys = Keys(config.robot_id)
+        self.retargeter = Retargeter(self.preset, solver=config.solver, dt_ahead=config.dt_ahead)
+        self.robot = self.retargeter.robot
+        self.effector_names = set(self.retargeter.effector_names)
+        self.checker = FeasibilityChecker(self.robot)
+        self.sequencer = Sequencer(f"robot/{config.robot_id}")
+        self.lease = Lease()
+        self.rejections: Counter[str] = Counter()
+        self._rejection_lock = threading.Lock()
+        self.events: list[str] = []
+        self.faults: list[str] = []
+        self.fault_count = 0
+        self.state = "initializing"
+        self.last_seq: dict[tuple[str, str], int] = {}
+        self.last_command: EffectorCommands | None = None
+        self.last_command_time = -np.inf  # perf_counter of the newest accepted command
+        self.frozen = True
+        self.last_feasible: Reference | None = None
+        self.published = 0
+        self.step_times: deque[float] = deque(maxlen=200_000)
+        self.solve_times: deque[float] = deque(maxlen=200_000)
+        self.worst = {"base_residual": 0.0, "torque_ratio": 0.0, "friction_ratio": 0.0, "cop_ratio": 0.0}
+        self.infeasible = 0
+        self.loop = RateLoop(config.rate)
+
+        s, k = session, self.keys
+        self._effector_sub = s.declare_subscriber(k.cmd_effectors, zenoh.handlers.RingChannel(64))
+        self._contact_sub = s.declare_subscriber(k.cmd_contacts, zenoh.handlers.FifoChannel(1024))
+        self._joints_sub = s.declare_subscriber(k.joints_state, zenoh.handlers.RingChannel(1))
+        self._reference_pub = zsession.declare_publisher(s, k.reference, "reference")
+        self._status_pub = zsession.declare_publisher(s, k.status, "status")
+        self._info_queryable = s.declare_queryable(k.info, self._on_info)
+        self._control_queryable = s.declare_queryable(k.control, self._on_control)
+        self._liveliness_sub = s.liveliness().declare_subscriber(
+            k.alive_role("operator"), self._on_liveliness, history=True
+        )
+        self._token = s.liveliness().declare_token(k.alive("robot", config.robot_id))
+
+    # --- callbacks (zenoh threads) ---------------------------------------------------------------
+
+    def reject(self, reason: str) -> None:
+        with self._rejection_lock:
+            self.rejections[reason] += 1
+
+    def _on_info(self, query: zenoh.Query) -> None:
+        with query:
+            query.reply(self.keys.info, encode_info(self.info()))
+
+    def _on_control(self, query: zenoh.Query) -> None:
+        with query:
+            try:
+                if query.payload is None:
+                    raise ProtocolError("empty control request")
+                request = ControlRequest.decode(query.payload.to_bytes())
+            except ProtocolError as error:
+                self.reject(f"malformed control request: {error}")
+                query.reply_err(str(error).encode())
+                return
+            sender = request.header.sender
+            if request.action is ControlAction.ACQUIRE:
+                granted, reason = self.lease.acquire(sender)
+            else:
+                granted, reason = self.lease.release(sender)
+            if granted and request.action is ControlAction.ACQUIRE:
+                # A (re)started operator counts its sequence numbers from 1 again.
+                for key in [k for k in self.last_seq if k[0] == sender]:
+                    del self.last_seq[key]
+            reply = ControlReply(self.sequencer.header(Kind.CONTROL_REPLY), granted, self.lease.current() or "", reason)
+            query.reply(self.keys.control, reply.encode())
+
+    def _on_liveliness(self, sample: zenoh.Sample) -> None:
+        identity = str(sample.key_expr).rsplit("/", 1)[-1]
+        self.lease.liveliness(identity, sample.kind == zenoh.SampleKind.PUT)
+
+    # --- description ---------------------------------------------------------------------------
+
+    def info(self) -> dict:
+        robot, preset = self.robot, self.preset
+        limits = robot.limits
+        return {
+            "robot_id": self.config.robot_id,
+            "preset": preset.name,
+            "description": preset.description,
+            "urdf": str(robot.urdf_path),
+            "floating_base": robot.floating_base,
+            "nq": robot.nq,
+            "nv": robot.nv,
+            "joint_names": robot.joint_names,
+            "effectors": [
+                {"name": e.name, "frame": e.frame, "contact": e.contact, "enabled_at_start": e.enabled}
+                for e in preset.effectors
+            ],
+            "limits": {
+                "position_lower": limits.position_lower.tolist(),
+                "position_upper": limits.position_upper.tolist(),
+                "velocity": limits.velocity.tolist(),
+                "torque": limits.torque.tolist(),
+            },
+            "rate_hz": self.config.rate,
+            "dt_ahead": self.config.dt_ahead,
+        }
+
+    # --- the loop ----------------------------------------------------------------------------------
+
+    def initialize(self) -> None:
+        """Start SEIKO from the first measured joint state, or the default posture."""
+        deadline = time.perf_counter() + self.config.init_timeout
+        joints = None
+        while time.perf_counter() < deadline and joints is None:
+            sample = self._joints_sub.try_recv()
+            if sample is None:
+                time.sleep(0.005)
+                continue
+            try:
+                state = JointState.decode(sample.payload.to_bytes())
+                if state.positions.shape == (self.robot.nj,):
+                    joints = state.positions
+                else:
+                    self.reject(f"joint state has {state.positions.shape[0]} joints, expected {self.robot.nj}")
+            except ProtocolError as error:
+                self.reject(f"malformed joint state: {error}")
+        ok = self.retargeter.reset(joints)
+        source = "measured joint state" if joints is not None else "the preset's default posture"
+        self.events.append(f"initialized from {source}")
+        if not ok:
+            self.faults.append(f"reset: {self.retargeter.fault}")
+        log.info("SEIKO initialized from %s (%s)", source, "ok" if ok else self.retargeter.fault)
+        self.retargeter.freeze()
+        self.state = "frozen"
+
+    def run(self, stop: threading.Event) -> dict:
+        self.initialize()
+        dt = 1.0 / self.config.rate
+        status_every = max(1, int(round(self.config.rate / self.config.status_rate)))
+        self.loop = RateLoop(self.config.rate)
+        log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
+        while not stop.is_set():
+            self.loop.wait()
+            try:
+                self.tick(dt)
+            except Exception as error:  # noqa: BLE001 - the loop must never die
+                log.exception("tick failed")
+                self.fault(f"internal error {type(error).__name__}: {error}")
+                self.publish_held()
+            if self.loop.ticks % status_every == 0:
+                try:
+                    self.publish_status()
+                except Exception:  # noqa: BLE001
+                    log.exception("status publication failed")
+        return self.summary()
+
+    def tick(self, dt: float) -> None:
+        now = time.perf_counter()
+        self.poll_contacts()
+        fresh = self.poll_effector_commands()
+        for change in self.lease.drain_changes():
+            self.events.append(change)
+        holder = self.lease.current()
+        stale = now - self.last_command_time > self.config.command_timeout
+        if holder is None or stale:
+            if not self.frozen:
+                self.retargeter.freeze()
+                self.frozen = True
+                reason = "no lease holder" if holder is None else f"no command from {holder} for {self.config.command_timeout:.2f} s"
+                self.events.append(f"targets frozen: {reason}")
+        elif fresh is not None:
+            if self.frozen:
+                self.events.append(f"commands from {holder} resumed")
+            self.frozen = False
+            self.apply_poses(fresh)
+        if not self.frozen and self.last_command is not None and now - self.last_command_time < self.config.velocity_timeout:
+            self.apply_rates(self.last_command)
+
+        start = time.perf_counter()
+        result = self.retargeter.update(dt)
+        self.step_times.append(time.perf_counter() - start)
+        self.solve_times.append(result.timings.solve)
+        self.events.extend(result.events)
+        if not result.ok:
+            self.fault(result.fault or "step failed")
+            self.publish_held()
+            return
+        report = self.checker.check(self.retargeter.seiko.q, self.retargeter.seiko.tau, self.retargeter.contact_samples())
+        if not report.feasible:
+            self.infeasible += 1
+            self.fault("feasibility check failed: " + report.summary())
+            self.publish_held()
+            return
+        self.worst["base_residual"] = max(self.worst["base_residual"], report.base_residual)
+        self.worst["torque_ratio"] = max(self.worst["torque_ratio"], report.max_torque_ratio)
+        for c in report.contacts:
+            self.worst["friction_ratio"] = max(self.worst["friction_ratio"], c.friction_ratio)
+            self.worst["cop_ratio"] = max(self.worst["cop_ratio"], c.cop_ratio)
+        self.state = "frozen" if self.frozen else "running"
+        reference = self.make_reference()
+        self.last_feasible = reference
+        self._reference_pub.put(reference.encode())
+        self.published += 1
+
+    def fault(self, message: str) -> None:
+        self.fault_count += 1
+        self.state = "holding"
+        if not self.faults or self.faults[-1] != message:
+            self.faults.append(message)
+            log.warning("%s", message)
+
+    def publish_held(self) -> None:
+        if self.last_feasible is None:
+            return
+        held = self.last_feasible
+        held.header = self.sequencer.header(Kind.REFERENCE)
+        held.v = np.zeros_like(held.v)
+        self._reference_pub.put(held.encode())
+        self.published += 1
+
+    def make_reference(self) -> Reference:
+        ref = self.retargeter.reference()
+        command = self.last_command
+        effectors = []
+        for name, effector in self.retargeter.seiko.effectors.items():
+            contact_frame = effector.target_rotation if effector.is_plane else effector.contact_rotation
+            effectors.append(
+                EffectorReference(
+                    name,
+                    PHASE_CODES[ref.phases[name]],
+                    ref.wrenches[name],
+                    ref.targets[name][0],
+                    pin.Quaternion(ref.targets[name][1]).coeffs(),
+                    pin.Quaternion(contact_frame).coeffs(),
+                )
+            )
+        return Reference(
+            self.sequencer.header(Kind.REFERENCE),
+            command.header.seq if command else 0,
+            command.header.stamp if command else 0.0,
+            ref.q, ref.v, ref.tau, ref.joint_positions_ahead, effectors,
+        )
+
+    # --- commands ----------------------------------------------------------------------------------
+
+    def _accept_header(self, payload: bytes, key: str, kind: Kind):
+        try:
+            header = peek_header(payload)
+        except ProtocolError as error:
+            self.reject(f"malformed {key}: {error}")
+            return None
+        if header.kind is not kind:
+            self.reject(f"{key}: expected {kind.name}, got {header.kind.name}")
+            return None
+        holder = self.lease.current()
+        if header.sender != holder:
+            self.reject(f"{key} from {header.sender or '?'}: not the lease holder ({holder or 'nobody'})")
+            return None
+        last = self.last_seq.get((header.sender, key), 0)
+        if header.seq <= last:
+            self.reject(f"{key} from {header.sender}: out of order (seq {header.seq} after {last})")
+            return None
+        age = time.time() - header.stamp
+        if self.config.max_command_age > 0 and age > self.config.max_command_age:
+            self.reject(f"{key} from {header.sender}: stale ({age * 1e3:.0f} ms old)")
+            return None
+        return header
+
+    def poll_effector_commands(self) -> EffectorCommands | None:
+        """The newest valid effector command that arrived since the last tick, if any."""
+        newest, newest_seq = None, -1
+        while (sample := self._effector_sub.try_recv()) is not None:
+            payload = sample.payload.to_bytes()
+            header = self._accept_header(payload, "cmd/effectors", Kind.EFFECTOR_COMMANDS)
+            if header is None:
+                continue
+            if header.seq <= newest_seq:
+                self.reject(f"cmd/effectors from {header.sender}: out of order (seq {header.seq} after {newest_seq})")
+                continue
+            newest, newest_seq = payload, header.seq
+        if newest is None:
+            return None
+        try:
+            message = EffectorCommands.decode(newest)
+        except ProtocolError as error:
+            self.reject(f"invalid cmd/effectors: {error}")
+            return None
+        unknown = [c.name for c in message.commands if c.name not in self.effector_names]
+        if unknown:
+            self.reject(f"cmd/effectors: unknown effector {unknown[0]!r}")
+            return None
+        self.last_seq[(message.header.sender, "cmd/effectors")] = message.header.seq
+        self.last_command = message
+        self.last_command_time = time.perf_counter()
+        return message
+
+    def poll_contacts(self) -> None:
+        while (sample := self._contact_sub.try_recv()) is not None:
+            payload = sample.payload.to_bytes()
+            header = self._accept_header(payload, "cmd/contacts", Kind.CONTACT_COMMAND)
+            if header is None:
+                continue
+            try:
+                command = ContactCommand.decode(payload)
+            except ProtocolError as error:
+                self.reject(f"invalid cmd/contacts: {error}")
+                continue
+            self.last_seq[(header.sender, "cmd/contacts")] = header.seq
+            if command.effector not in self.effector_names:
+                self.reject(f"cmd/contacts: unknown effector {command.effector!r}")
+                continue
+            action = ACTIONS[command.action]
+            reason = self.retargeter.request_contact(command.effector, action)
+            if reason:
+                self.reject(f"{action.value} {command.effector}: {reason}")
+            else:
+                self.events.append(f"{action.value} {command.effector} requested by {header.sender}")
+
+    def apply_poses(self, message: EffectorCommands) -> None:
+        for command in message.commands:
+            if command.mode is PoseMode.NONE:
+                continue
+            rotation = pin.Quaternion(command.orientation / np.linalg.norm(command.orientation)).toRotationMatrix()
+            self.retargeter.set_pose_target(
+                command.name, command.position, rotation,
+                relative=command.mode is PoseMode.RELATIVE, clutch=command.clutch,
+            )
+
+    def apply_rates(self, message: EffectorCommands) -> None:
+        for command in message.commands:
+            if np.any(command.linear_velocity) or np.any(command.angular_velocity):
+                self.retargeter.set_velocity_command(command.name, command.linear_velocity, command.angular_velocity)
+            if command.normal_force_rate:
+                self.retargeter.set_normal_force_velocity(command.name, command.normal_force_rate)
+
+    # --- status ----------------------------------------------------------------------------------
+
+    def publish_status(self) -> None:
+        retargeter = self.retargeter
+        ratios = retargeter.constraint_ratios()
+        top = sorted(ratios.items(), key=lambda item: -item[1])[:10]
+        effectors = []
+        for name in retargeter.effector_names:
+            position, rotation = retargeter.effector_pose(name)
+            effector = retargeter.seiko.effectors[name]
+            effectors.append(
+                EffectorStatus(
+                    name, PHASE_CODES[retargeter.phase(name)],
+                    effector.normal_force if effector.enabled else 0.0,
+                    position, pin.Quaternion(rotation).coeffs(),
+                )
+            )
+        with self._rejection_lock:
+            rejections = list(self.rejections.items())
+            self.rejections.clear()
+        torque = np.abs(retargeter.seiko.tau) / retargeter.seiko.tau_max
+        status = Status(
+            self.sequencer.header(Kind.STATUS),
+            self.state,
+            self.lease.current() or "",
+            self.loop.ticks,
+            self.loop.overruns,
+            self.loop.jitter_p99() * 1e6,
+            self.step_times[-1] * 1e6 if self.step_times else 0.0,
+            self.solve_times[-1] * 1e6 if self.solve_times else 0.0,
+            float(np.max(np.abs(retargeter.seiko.base_residual))) if retargeter.seiko.nb else 0.0,
+            float(np.max(torque)) if torque.size else 0.0,
+            effectors,
+            top,
+            retargeter.active_constraints()[:16],
+            self.faults[-8:],
+            rejections[:64],
+            self.events[-32:],
+        )
+        self.events.clear()
+        self.faults.clear()
+        self._status_pub.put(status.encode())
+
+    def summary(self) -> dict:
+        step50, step99 = percentiles(self.step_times)
+        solve50, solve99 = percentiles(self.solve_times)
+        periods = np.asarray(self.loop.periods)
+        return {
+            "ticks": self.loop.ticks,
+            "published": self.published,
+            "overruns": self.loop.overruns,
+            "faults": self.fault_count,
+            "infeasible": self.infeasible,
+            "step_time_us": [step50 * 1e6, step99 * 1e6],
+            "solve_time_us": [solve50 * 1e6, solve99 * 1e6],
+            "period_jitter_p99_us": self.loop.jitter_p99() * 1e6,
+            "period_us": [float(np.median(periods) * 1e6) if periods.size else 0.0],
+            "worst": self.worst,
+        }
+
+    def close(self) -> None:
+        for entity in (
+            self._effector_sub, self._contact_sub, self._joints_sub, self._reference_pub, self._status_pub,
+            self._info_queryable, self._control_queryable, self._liveliness_sub, self._token,
+        ):
+            try:
+                entity.undeclare()
+            except Exception:  # noqa: BLE001 - best effort at shutdown
+                pass
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--preset", default="talos", help="robot preset name or TOML path (default: talos)")
+    parser.add_argument("--rate", type=float, default=500.0, help="control rate, Hz (default: 500)")
+    parser.add_argument("--solver", default="daqp", choices=["daqp", "piqp"])
+    parser.add_argument("--init-timeout", type=float, default=1.0, help="s to wait for a joint state (default: 1)")
+    parser.add_argument("--command-timeout", type=float, default=0.5, help="s of operator silence before targets freeze")
+    parser.add_argument("--max-command-age", type=float, default=0.5, help="s; older commands are stale (0: off)")
+    parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
+    zsession.add_arguments(parser, robot_side=True)
+
+
+def main(args: argparse.Namespace) -> int:
+    config = RobotConfig(
+        preset=args.preset, robot_id=args.robot_id, rate=args.rate, init_timeout=args.init_timeout,
+        command_timeout=args.command_timeout, max_command_age=args.max_command_age,
+        solver=args.solver, summary_path=args.summary,
+    )
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    session = zsession.open_session(args)
+    service = RobotService(config, session)
+    try:
+        summary = service.run(stop)
+    finally:
+        service.close()
+        zsession.close_session(session)
+    log.info("stopped after %d ticks: %s", summary["ticks"], json.dumps(summary))
+    if config.summary_path:
+        with open(config.summary_path, "w") as handle:
+            json.dump(summary, handle, indent=2)
+    return 0

@@ -1,0 +1,29 @@
+"""A separate process that floods ``cmd/effectors``: ``python flood_operator.py ENDPOINT NAME RATE SECONDS POS QUAT``.
+
+Prints how many commands it sent.
+"""
+
+import json
+import sys
+import time
+
+import numpy as np
+import zenoh
+
+from seiko.protocol import EffectorCommand, EffectorCommands, Keys, Kind, PoseMode, Sequencer, zenoh_config
+
+endpoint, name, rate, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+position, orientation = np.array(json.loads(sys.argv[5])), np.array(json.loads(sys.argv[6]))
+session = zenoh.open(zenoh.Config.from_json5(json.dumps(zenoh_config(connect=(endpoint,)))))
+publisher = session.declare_publisher(Keys("robot").cmd_effectors, express=True)
+sequencer = Sequencer(name)
+command = [EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, position, orientation)]
+time.sleep(0.5)
+sent, start = 0, time.perf_counter()
+while (elapsed := time.perf_counter() - start) < seconds:
+    while sent < elapsed * rate:
+        publisher.put(EffectorCommands(sequencer.header(Kind.EFFECTOR_COMMANDS), command).encode())
+        sent += 1
+    time.sleep(0.0005)
+print(sent)
+session.close()

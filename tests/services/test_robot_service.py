@@ -1,0 +1,211 @@
+"""The robot service against real operators and adapters over Zenoh (separate processes)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seiko.preset import load_preset
+from seiko.protocol import (
+    ContactActionCode,
+    ContactCommand,
+    EffectorCommand,
+    EffectorCommands,
+    Header,
+    JointState,
+    Kind,
+    PoseMode,
+)
+
+pytestmark = pytest.mark.integration
+
+TALOS = load_preset("talos")
+
+
+def hand_command(position, orientation) -> EffectorCommand:
+    return EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, np.asarray(position, float), np.asarray(orientation, float))
+
+
+def stream(client, commands, seconds: float, rate: float = 100.0) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        client.send_effectors(commands)
+        time.sleep(1.0 / rate)
+
+
+def rejections(client, seconds: float) -> list[str]:
+    time.sleep(seconds)
+    return [reason for reason, _ in client.drain_rejections()]
+
+
+def hand(reference):
+    return next(e for e in reference.effectors if e.name == "left_hand")
+
+
+def test_references_follow_commands_and_every_one_is_feasible(stack):
+    stack.robot()
+    stack.adapter()
+    client = stack.client("alice")
+    status = stack.wait_ready(client)
+    assert client.acquire(timeout=5.0)
+    recorder = stack.recorder()
+    joint_states = []
+    joints_sub = client.session.declare_subscriber(
+        stack.keys.joints_state, lambda sample: joint_states.append(JointState.decode(sample.payload.to_bytes()))
+    )
+    start = status.effector("left_hand")
+    target = start.position + np.array([0.10, 0.0, 0.10])
+    stream(client, [hand_command(target, start.orientation)], seconds=6.0)
+    status = client.latest_status()
+    assert status.state == "running" and status.lease_holder == "alice"
+    # The robot's hand went to the command; the filtered target in the references reached it.
+    assert np.linalg.norm(status.effector("left_hand").position - target) < 0.01
+    references = recorder.snapshot()
+    assert len(references) > 2000
+    assert np.linalg.norm(hand(references[-1][1]).target_position - target) < 1e-3
+    stack.assert_feasible(references[::10], TALOS)
+    # The adapter (kinematic) measured what it was told: its joints follow the reference.
+    joints_sub.undeclare()
+    assert len(joint_states) > 1000
+    assert np.max(np.abs(joint_states[-1].positions - references[-1][1].joint_positions_ahead)) < 1e-3
+    info = client.info()
+    assert info["preset"] == "talos" and len(info["joint_names"]) == 28
+    assert stack.processes[1].alive()
+
+
+def test_a_second_operator_is_refused_the_lease_and_its_commands_rejected(stack):
+    stack.robot()
+    alice, bob = stack.client("alice"), stack.client("bob")
+    stack.wait_ready(alice)
+    assert alice.acquire(timeout=5.0)
+    reply = bob.request_control(0)
+    assert reply is not None and not reply.granted and "alice" in reply.reason
+    status = bob.wait_for_status(2.0)
+    bob.send_effectors([hand_command(status.effector("left_hand").position, status.effector("left_hand").orientation)])
+    assert any("from bob: not the lease holder (alice)" in r for r in rejections(bob, 0.5))
+    alice.release()
+    assert bob.acquire(timeout=3.0)
+
+
+def test_malformed_stale_and_out_of_order_commands_are_rejected_and_the_rate_is_kept(stack):
+    stack.robot()
+    client = stack.client("alice")
+    status = stack.wait_ready(client)
+    assert client.acquire(timeout=5.0)
+    session, key = client.session, stack.keys.cmd_effectors
+    pose = status.effector("left_hand")
+    t0, ticks0 = time.monotonic(), status.ticks
+
+    def send(commands, seq=None, stamp=None, sender="alice"):
+        header = client.sequencer.header(Kind.EFFECTOR_COMMANDS)
+        header = Header(Kind.EFFECTOR_COMMANDS, seq or header.seq, stamp or header.stamp, sender)
+        session.put(key, EffectorCommands(header, commands).encode())
+
+    cases = {
+        "garbage": lambda: session.put(key, b"\x00\x01garbage"),
+        "truncated": lambda: session.put(key, EffectorCommands(client.sequencer.header(Kind.EFFECTOR_COMMANDS), [hand_command(pose.position, pose.orientation)]).encode()[:-5]),
+        "nan": lambda: send([hand_command([np.nan, 0.0, 1.0], pose.orientation)]),
+        "quaternion": lambda: send([hand_command(pose.position, [0.0, 0.0, 0.5, 0.5])]),
+        "absurd": lambda: send([hand_command([1e4, 0.0, 0.0], pose.orientation)]),
+        "unknown": lambda: send([EffectorCommand("tail", PoseMode.ABSOLUTE, False, pose.position, pose.orientation)]),
+        "stale": lambda: send([hand_command(pose.position, pose.orientation)], stamp=time.time() - 5.0),
+        "wrong kind": lambda: session.put(key, ContactCommand(client.sequencer.header(Kind.CONTACT_COMMAND), "left_hand", ContactActionCode.ENABLE).encode()),
+    }
+    expected = {
+        "garbage": "malformed cmd/effectors", "truncated": "invalid cmd/effectors: truncated",
+        "nan": "position is not finite", "quaternion": "norm 0.7071", "absurd": "is absurd",
+        "unknown": "unknown effector 'tail'", "stale": "from alice: stale (50", "wrong kind": "expected EFFECTOR_COMMANDS",
+    }
+    seen: list[str] = []
+    for name, action in cases.items():
+        action()
+        time.sleep(0.05)  # one tick consumes it
+    seen += rejections(client, 0.3)
+    # Out of order: a valid command, then an older one.
+    send([hand_command(pose.position, pose.orientation)], seq=1000)
+    time.sleep(0.05)
+    send([hand_command(pose.position, pose.orientation)], seq=999)
+    seen += rejections(client, 0.3)
+    for name, fragment in expected.items():
+        assert any(fragment in reason for reason in seen), f"{name}: {fragment!r} not in {seen}"
+    assert any("out of order (seq 999 after 1000)" in r for r in seen), seen
+    status = client.latest_status()
+    rate = (status.ticks - ticks0) / (time.monotonic() - t0)
+    assert rate > 0.9 * 500 and status.state in ("running", "frozen")
+    assert stack.processes[0].alive()
+
+
+def test_a_flood_of_ten_thousand_commands_per_second_does_not_slow_the_loop(stack):
+    stack.robot()
+    client = stack.client("alice")
+    status = stack.wait_ready(client)
+    assert client.acquire(timeout=5.0)
+    pose = status.effector("left_hand")
+    flood = Path(__file__).with_name("flood_operator.py")
+    t0, ticks0, overruns0 = time.monotonic(), status.ticks, status.overruns
+    done = subprocess.run(
+        [sys.executable, str(flood), stack.endpoint, "alice", "10000", "3.0",
+         json.dumps(pose.position.tolist()), json.dumps(pose.orientation.tolist())],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert done.returncode == 0, done.stderr
+    sent = int(done.stdout.split()[0])
+    assert sent >= 25000  # the flood really ran at ~10 kHz
+    time.sleep(0.2)
+    status = client.latest_status()
+    rate = (status.ticks - ticks0) / (time.monotonic() - t0)
+    assert rate > 0.95 * 500, rate
+    assert status.overruns - overruns0 < 0.05 * (status.ticks - ticks0)
+    # They came from the lease holder: applied (the newest each tick), none rejected.
+    assert status.state == "running"
+    assert not client.drain_rejections()
+
+
+def test_killing_the_operator_freezes_the_targets_within_the_lease_time(stack, tmp_path):
+    stack.robot()
+    client = stack.client("observer")
+    stack.wait_ready(client)
+    scenario = tmp_path / "sweep.toml"
+    scenario.write_text(
+        'robot = "talos"\nduration = 60.0\n'
+        '[[events]]\nt = 0.2\neffector = "left_hand"\noffset = [0.35, 0.0, 0.25]\n'
+    )
+    operator = stack.operator(scenario, "op-kill")
+    assert stack.wait_until(lambda: (s := client.latest_status()) is not None and s.state == "running", 20.0), stack.processes[1].log()
+    recorder = stack.recorder()
+    time.sleep(1.5)  # the hand is on its way (0.2 m/s)
+    moving = [hand(r).target_position for _, r in recorder.snapshot()[-50:]]
+    assert np.linalg.norm(moving[-1] - moving[0]) > 1e-3
+    operator.stop(signal.SIGKILL)
+    killed = time.monotonic()
+    assert stack.wait_until(lambda: client.latest_status().state == "frozen", 2.0)
+    frozen_after = time.monotonic() - killed
+    assert frozen_after < 1.0
+    events = client.drain_events()
+    assert any("operator op-kill lost" in e for e in events) and any("targets frozen" in e for e in events), events
+    time.sleep(1.5)  # the filters bring the target to rest where the hand is
+    tail = [hand(r).target_position for _, r in recorder.snapshot()[-100:]]
+    assert np.linalg.norm(tail[-1] - tail[0]) < 1e-4
+
+
+def test_restarting_the_robot_service_lets_the_operator_recover(stack, tmp_path):
+    stack.robot(name="robot-1")
+    client = stack.client("observer")
+    stack.wait_ready(client)
+    scenario = tmp_path / "hold.toml"
+    scenario.write_text('robot = "talos"\nduration = 60.0\n[[events]]\nt = 0.2\neffector = "right_hand"\noffset = [0.05, 0.0, 0.05]\n')
+    stack.operator(scenario, "op-restart")
+    assert stack.wait_until(lambda: (s := client.latest_status()) and s.lease_holder == "op-restart" and s.state == "running", 20.0)
+    stack.processes[0].stop(signal.SIGTERM)
+    assert json.loads((tmp_path / "robot-1.json").read_text())["faults"] == 0
+    client.status = None
+    stack.robot(name="robot-2")
+    assert stack.wait_until(lambda: (s := client.latest_status()) is not None and s.lease_holder == "op-restart", 30.0)
+    assert stack.wait_until(lambda: client.latest_status().state == "running", 5.0)
