@@ -1,7 +1,8 @@
 """Fixed-rate loops with deadline accounting, for the processes that step at a fixed period.
 
 ``RateLoop.wait()`` sleeps until the next deadline: ``time.sleep`` until shortly before it (the
-OS wakes threads late by tens to hundreds of microseconds), then spins. A tick that ends after
+OS wakes threads late by tens to hundreds of microseconds), then spins — yielding the GIL on
+every turn, so that the process's other threads (Zenoh callbacks) are not held up by the spin. A tick that ends after
 its deadline is an *overrun*: it is counted, and the schedule restarts from now instead of
 firing a burst of late ticks to catch up.
 """
@@ -38,7 +39,7 @@ class RateLoop:
             if remaining > SPIN:
                 time.sleep(remaining - SPIN)
             while time.perf_counter() < self._deadline:
-                pass
+                time.sleep(0)
         start = time.perf_counter()
         if self._last_start is not None:
             self.periods.append(start - self._last_start)

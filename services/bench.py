@@ -13,6 +13,7 @@ import json
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -110,9 +111,77 @@ def format_table(results: dict[str, dict]) -> str:
     return "\n".join(rows)
 
 
-def main(robots: list[str] | None, solver: str, as_json: bool, steps: int) -> int:
+def main(robots: list[str] | None, solver: str, as_json: bool, steps: int, e2e: bool = False, seconds: float = 15.0) -> int:
+    if e2e:
+        result = run_e2e(robots[0] if robots else "talos", seconds=seconds)
+        print(json.dumps(result, indent=2) if as_json else format_e2e(result))
+        return 0
     results = run(robots, solver, steps)
     if not results:
         raise SystemExit(f"no benchmark configuration for robots {robots}")
     print(json.dumps(results, indent=2) if as_json else format_table(results))
     return 0
+
+
+E2E_SCENARIO = """robot = "{robot}"
+duration = {duration}
+[[events]]
+t = 0.5
+effector = "{effector}"
+offset = [0.1, 0.0, 0.1]
+"""
+
+
+def run_e2e(robot: str = "talos", effector: str = "left_hand", seconds: float = 15.0, rate: float = 500.0) -> dict:
+    """Robot service + kinematic adapter + operator at 100 Hz, as three processes on loopback.
+
+    End-to-end latency: operator ``put`` → the first reference carrying that command received
+    by the adapter (send stamp to arrival, one clock). Jitter: the robot loop's period error.
+    """
+    import tempfile
+
+    from services.launch import free_port, spawn, stop, tail
+
+    workdir = Path(tempfile.mkdtemp(prefix="seiko-e2e-"))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    scenario = workdir / "e2e.toml"
+    scenario.write_text(E2E_SCENARIO.format(robot=robot, duration=seconds, effector=effector))
+    robot_process = spawn(["robot", "--preset", robot, "--rate", str(rate), "--listen", endpoint,
+                           "--summary", str(workdir / "robot.json")], workdir / "robot.log")
+    adapter = spawn(["adapter", "sim", "--preset", robot, "--rate", str(rate), "--connect", endpoint,
+                     "--summary", str(workdir / "adapter.json")], workdir / "adapter.log")
+    try:
+        time.sleep(2.0)
+        operator = spawn(["operator", "--input", f"scenario:{scenario}", "--rate", "100", "--exit-at-end",
+                          "--name", "bench", "--connect", endpoint], workdir / "operator.log")
+        operator.wait(timeout=seconds + 60)
+    finally:
+        for process in (adapter, robot_process):
+            stop(process)
+    try:
+        robot_summary = json.loads((workdir / "robot.json").read_text())
+        adapter_summary = json.loads((workdir / "adapter.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        raise RuntimeError("end-to-end run failed:\n" + tail(workdir / "robot.log") + "\n" + tail(workdir / "adapter.log")) from None
+    return {
+        "robot": robot,
+        "rate_hz": rate,
+        "latency_p50_ms": adapter_summary["latency_ms"][0],
+        "latency_p99_ms": adapter_summary["latency_ms"][1],
+        "commands": adapter_summary["commands_seen"],
+        "jitter_p99_us": robot_summary["period_jitter_p99_us"],
+        "overruns": robot_summary["overruns"],
+        "ticks": robot_summary["ticks"],
+        "step_p50_us": robot_summary["step_time_us"][0],
+        "step_p99_us": robot_summary["step_time_us"][1],
+        "faults": robot_summary["faults"],
+    }
+
+
+def format_e2e(result: dict) -> str:
+    return "\n".join([
+        f"end-to-end, {result['robot']} at {result['rate_hz']:.0f} Hz, operator at 100 Hz, loopback ({result['commands']} commands)",
+        f"  latency operator put -> reference at adapter   p50 {result['latency_p50_ms']:.2f} ms   p99 {result['latency_p99_ms']:.2f} ms",
+        f"  robot loop period jitter                       p99 {result['jitter_p99_us']:.0f} us   overruns {result['overruns']} / {result['ticks']}",
+        f"  robot step                                     p50 {result['step_p50_us']:.0f} us   p99 {result['step_p99_us']:.0f} us   faults {result['faults']}",
+    ])

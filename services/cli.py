@@ -19,7 +19,7 @@ def _retarget(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from services.bench import main
 
-    return main(args.robot, args.solver, args.json, args.steps)
+    return main(args.robot, args.solver, args.json, args.steps, args.e2e, args.seconds)
 
 
 def _robot(args: argparse.Namespace) -> int:
@@ -62,6 +62,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
     p.add_argument("--steps", type=int, default=3000, help="timed steps per configuration")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--e2e", action="store_true", help="end-to-end latency and loop jitter over Zenoh (3 processes)")
+    p.add_argument("--seconds", type=float, default=15.0, help="duration of the --e2e run")
     p.set_defaults(func=_bench)
 
     from services import adapter_cli, demo, operator, robot

@@ -11,10 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import signal
-import socket
-import subprocess
 import sys
 import tempfile
 import time
@@ -22,39 +18,15 @@ from importlib import resources
 from pathlib import Path
 
 from seiko.scenario import load_scenario
+from services.launch import free_port, spawn, stop, tail
 
 DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", help=f"scenario file (default: the shipped {DEFAULT_SCENARIO})")
     parser.add_argument("--backend", default="kinematic", choices=["kinematic"], help="simulated robot")
     parser.add_argument("--port", type=int, default=0, help="robot service port on 127.0.0.1 (default: a free one)")
-
-
-def _spawn(args: list[str], log_path: Path) -> subprocess.Popen:
-    handle = open(log_path, "w")
-    return subprocess.Popen(
-        [sys.executable, "-m", "services.cli", *args], stdout=handle, stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
-
-
-def _stop(process: subprocess.Popen, timeout: float = 10.0) -> int:
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            return process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            return process.wait()
-    return process.returncode
 
 
 def main(args: argparse.Namespace) -> int:
@@ -66,14 +38,14 @@ def main(args: argparse.Namespace) -> int:
     net = ["--connect", endpoint]
     print(f"seiko demo: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), "
           f"robot service on {endpoint}, logs in {workdir}")
-    robot = _spawn(["robot", "--preset", scenario.robot, "--listen", endpoint, "--summary", str(workdir / "robot.json")],
+    robot = spawn(["robot", "--preset", scenario.robot, "--listen", endpoint, "--summary", str(workdir / "robot.json")],
                    workdir / "robot.log")
-    adapter = _spawn(["adapter", "sim", "--preset", scenario.robot, "--backend", args.backend, *net,
+    adapter = spawn(["adapter", "sim", "--preset", scenario.robot, "--backend", args.backend, *net,
                       "--summary", str(workdir / "adapter.json")], workdir / "adapter.log")
     processes = [robot, adapter]
     try:
         time.sleep(1.5)  # the robot initializes from the adapter's first joint state
-        operator = _spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "demo-operator", *net],
+        operator = spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "demo-operator", *net],
                           workdir / "operator.log")
         processes.append(operator)
         start = time.monotonic()
@@ -89,16 +61,14 @@ def main(args: argparse.Namespace) -> int:
             time.sleep(0.5)
         print()
     finally:
-        codes = [_stop(p) for p in reversed(processes)]
+        codes = [stop(p) for p in reversed(processes)]
     try:
         robot_summary = json.loads((workdir / "robot.json").read_text())
         adapter_summary = json.loads((workdir / "adapter.json").read_text())
     except (OSError, json.JSONDecodeError) as error:
         print(f"summaries missing ({error}); see the logs in {workdir}", file=sys.stderr)
         for name in ("robot", "adapter", "operator"):
-            log = workdir / f"{name}.log"
-            if log.exists():
-                print(f"--- {name}.log (tail) ---\n" + "\n".join(log.read_text().splitlines()[-15:]), file=sys.stderr)
+            print(f"--- {name}.log (tail) ---\n" + tail(workdir / f"{name}.log"), file=sys.stderr)
         return 1
     print(format_summary(robot_summary, adapter_summary))
     operator_log = (workdir / "operator.log").read_text()

@@ -158,6 +158,8 @@ class RobotService:
         self.last_feasible: Reference | None = None
         self.published = 0
         self.step_times: deque[float] = deque(maxlen=200_000)
+        self.command_ages: deque[float] = deque(maxlen=200_000)  # s from send stamp to the tick applying it
+        self.publish_delays: deque[float] = deque(maxlen=200_000)  # s from tick start to reference put
         self.solve_times: deque[float] = deque(maxlen=200_000)
         self.worst = {"base_residual": 0.0, "torque_ratio": 0.0, "friction_ratio": 0.0, "cop_ratio": 0.0}
         self.infeasible = 0
@@ -293,6 +295,8 @@ class RobotService:
         now = time.perf_counter()
         self.poll_contacts()
         fresh = self.poll_effector_commands()
+        if fresh is not None:
+            self.command_ages.append(time.time() - fresh.header.stamp)
         for change in self.lease.drain_changes():
             self.events.append(change)
         holder = self.lease.current()
@@ -335,6 +339,7 @@ class RobotService:
         reference = self.make_reference()
         self.last_feasible = reference
         self._reference_pub.put(reference.encode())
+        self.publish_delays.append(time.perf_counter() - now)
         self.published += 1
 
     def fault(self, message: str) -> None:
@@ -515,7 +520,11 @@ class RobotService:
         step50, step99 = percentiles(self.step_times)
         solve50, solve99 = percentiles(self.solve_times)
         periods = np.asarray(self.loop.periods)
+        age50, age99 = percentiles(self.command_ages)
+        delay50, delay99 = percentiles(self.publish_delays)
         return {
+            "command_age_at_tick_ms": [age50 * 1e3, age99 * 1e3],
+            "tick_to_publish_us": [delay50 * 1e6, delay99 * 1e6],
             "ticks": self.loop.ticks,
             "published": self.published,
             "overruns": self.loop.overruns,

@@ -1,0 +1,165 @@
+"""The wire protocol: round trips, byte compatibility with zenoh-ext, hostile input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import zenoh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from zenoh.ext import UInt8, UInt64, z_deserialize, z_serialize
+
+from seiko.protocol import (
+    ContactActionCode,
+    ContactCommand,
+    ControlAction,
+    ControlReply,
+    ControlRequest,
+    EffectorCommand,
+    EffectorCommands,
+    EffectorReference,
+    EffectorStatus,
+    Header,
+    JointState,
+    Keys,
+    Kind,
+    PhaseCode,
+    PoseMode,
+    ProtocolError,
+    Reference,
+    Sequencer,
+    Status,
+    Wrench,
+    WrenchFrame,
+    decode_info,
+    encode_info,
+    peek_header,
+)
+
+
+def header(kind: Kind) -> Header:
+    return Header(kind, 42, 1765500000.25, "alice")
+
+
+def reference() -> Reference:
+    return Reference(
+        header(Kind.REFERENCE), 7, 1765500000.0, np.arange(35.0), np.zeros(34), np.ones(28), np.full(28, 0.5),
+        [
+            EffectorReference("left_foot", PhaseCode.ENABLED, np.arange(6.0), np.zeros(3), np.array([0, 0, 0, 1.0])),
+            EffectorReference("left_hand", PhaseCode.DISABLED, np.zeros(3), np.ones(3), np.array([0, 0, 0, 1.0])),
+        ],
+    )
+
+
+MESSAGES = [
+    EffectorCommands(header(Kind.EFFECTOR_COMMANDS), [
+        EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, np.array([0.4, 0.3, 1.0]), np.array([0, 0, 0, 1.0])),
+        EffectorCommand("right_hand", PoseMode.RELATIVE, True, np.zeros(3), np.array([0, 0, 0, 1.0]),
+                        np.array([0.0, 0.1, 0.0]), np.zeros(3), 5.0),
+    ]),
+    ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactActionCode.DISABLE),
+    reference(),
+    JointState(header(Kind.JOINT_STATE), np.arange(28.0), np.zeros(28), np.ones(28), np.arange(7.0)),
+    Wrench(header(Kind.WRENCH), WrenchFrame.WORLD, np.arange(6.0)),
+    ControlRequest(header(Kind.CONTROL_REQUEST), ControlAction.ACQUIRE),
+    ControlReply(header(Kind.CONTROL_REPLY), True, "alice", "granted"),
+    Status(header(Kind.STATUS), "running", "alice", 1000, 2, 120.0, 400.0, 100.0, 1e-9, 0.8,
+           [EffectorStatus("left_foot", PhaseCode.ENABLED, 440.0, np.zeros(3), np.array([0, 0, 0, 1.0]))],
+           [("tau_arm_left_2_joint", 1.0)], ["torque/arm_left_2_joint"], [], [("stale", 3)], ["lease granted"]),
+]
+
+
+def equal(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b))
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(equal(x, y) for x, y in zip(a, b))
+    if hasattr(a, "__dataclass_fields__"):
+        return all(equal(getattr(a, f), getattr(b, f)) for f in a.__dataclass_fields__)
+    return a == b
+
+
+@pytest.mark.parametrize("message", MESSAGES, ids=lambda m: type(m).__name__)
+def test_every_message_round_trips(message):
+    decoded = type(message).decode(message.encode())
+    assert equal(decoded, message)
+    assert peek_header(message.encode()).seq == 42
+
+
+def test_the_encoding_is_zenoh_ext_serialization():
+    """A Rust/C++/Python zenoh-ext client reads our bytes, and we read theirs."""
+    ours = ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactActionCode.DISABLE).encode()
+    theirs = z_serialize((UInt8(1), UInt8(2), UInt64(42), 1765500000.25, "alice", "right_foot", UInt8(1))).to_bytes()
+    assert ours == theirs
+    typ = tuple[UInt8, UInt8, UInt64, float, str, UInt64, float, list[float], list[float], list[float], list[float],
+                list[tuple[str, UInt8, list[float], list[float], list[float], list[float]]]]
+    fields = z_deserialize(typ, zenoh.ZBytes(reference().encode()))
+    assert fields[4] == "alice" and fields[5] == 7 and fields[7] == list(np.arange(35.0))
+    assert fields[11][0][0] == "left_foot" and fields[11][0][2] == list(np.arange(6.0))
+
+
+def test_sequencer_numbers_increase_and_stamp_the_time():
+    sequencer = Sequencer("bob")
+    first, second = sequencer.header(Kind.STATUS), sequencer.header(Kind.STATUS)
+    assert (first.seq, second.seq) == (1, 2) and second.stamp >= first.stamp and first.sender == "bob"
+
+
+def test_validation_rejects_what_must_never_be_applied():
+    def command(**changes):
+        base = dict(name="left_hand", mode=PoseMode.ABSOLUTE, position=np.array([0.4, 0.3, 1.0]), orientation=np.array([0, 0, 0, 1.0]))
+        base.update(changes)
+        return EffectorCommands(header(Kind.EFFECTOR_COMMANDS), [EffectorCommand(**base)]).encode()
+
+    bad = {
+        "not finite": command(position=np.array([np.inf, 0.0, 0.0])),
+        "norm 2.0000": command(orientation=np.array([0.0, 0.0, 0.0, 2.0])),
+        "absurd": command(position=np.array([0.0, 0.0, 500.0])),
+        "linear velocity above": command(linear_velocity=np.array([11.0, 0.0, 0.0])),
+        "must have 3 values": command(position=np.array([0.0, 1.0])),
+        "appears twice": EffectorCommands(header(Kind.EFFECTOR_COMMANDS), [
+            EffectorCommand("a"), EffectorCommand("a")]).encode(),
+        "expected a EFFECTOR_COMMANDS": MESSAGES[1].encode(),
+        "trailing bytes": command() + b"\x00",
+    }
+    for fragment, payload in bad.items():
+        with pytest.raises(ProtocolError, match=fragment):
+            EffectorCommands.decode(payload)
+    # A velocity-only entry carries no pose: its zero quaternion is not checked.
+    EffectorCommands.decode(command(mode=PoseMode.NONE, orientation=np.zeros(4)))
+
+
+DECODERS = [EffectorCommands, ContactCommand, Reference, JointState, Wrench, ControlRequest, ControlReply, Status]
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.binary(max_size=300), st.sampled_from(DECODERS))
+def test_hostile_bytes_raise_protocol_errors_only(payload, decoder):
+    try:
+        decoder.decode(payload)
+    except ProtocolError:
+        pass
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(MESSAGES), st.data())
+def test_corrupted_valid_messages_raise_protocol_errors_only(message, data):
+    payload = bytearray(message.encode())
+    for _ in range(data.draw(st.integers(1, 4))):
+        index = data.draw(st.integers(0, len(payload) - 1))
+        payload[index] = data.draw(st.integers(0, 255))
+    cut = data.draw(st.integers(0, len(payload)))
+    try:
+        type(message).decode(bytes(payload[:cut]))
+    except ProtocolError:
+        pass
+
+
+def test_keys_and_info():
+    keys = Keys("talos-1")
+    assert keys.cmd_effectors == "seiko/talos-1/cmd/effectors" and keys.wrench("left_hand") == "seiko/talos-1/wrench/left_hand"
+    assert keys.alive("operator", "alice") == "seiko/talos-1/alive/operator/alice"
+    with pytest.raises(ValueError):
+        Keys("a/b")
+    assert decode_info(encode_info({"preset": "talos"}))["preset"] == "talos"
+    with pytest.raises(ProtocolError):
+        decode_info(b"{not json")
