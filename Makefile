@@ -15,7 +15,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: venv
-	$(BIN)/seiko retarget seiko/scenarios/talos_reach_contact_lift.toml
+	$(BIN)/seiko demo
 
 test: venv
 	$(BIN)/python -m pytest
