@@ -222,6 +222,7 @@ class CanJointDriver:
         self._mode = DriverMode.DISABLED
         self._reason = "not enabled yet"
         self._mode_since = 0.0
+        self._enabling = False  # an enable() request is still waiting for its joints
         self._off_frames: list[tuple[BusLink, list[can.Message]]] = []
         self._off_ticks = 0
         self._ticks = self._overruns = 0
@@ -501,8 +502,11 @@ class CanJointDriver:
 
     def _watchdog(self, cmd: _Command | None, now: float) -> None:
         cfg = self.config
+        if self._enabling and not any(j.mode == JointMode.ENABLING for j in self._joints):
+            # The commander is blocked in enable() until here: its watchdog starts now.
+            self._enabling, self._mode_since = False, now
         fresh_since = max(cmd.stamp if cmd else -math.inf, self._mode_since)
-        if self._mode == DriverMode.ENABLED and now - fresh_since > cfg.command_timeout:
+        if self._mode == DriverMode.ENABLED and not self._enabling and now - fresh_since > cfg.command_timeout:
             self._set_mode(DriverMode.DAMPING, now, f"watchdog: no command for {cfg.command_timeout:g} s")
         elif self._mode == DriverMode.DAMPING:
             if cmd is not None and cmd.stamp > self._mode_since:
@@ -520,6 +524,7 @@ class CanJointDriver:
     def _do_enable(self, now: float) -> None:
         self._off_ticks = 0
         self._set_mode(DriverMode.ENABLED, now, "enabled by request")
+        self._enabling = True
         for j in self._joints:
             j.error_code, j.latched, j.fault = 0, False, None
             self._start_enabling(j, now, clear=True)
@@ -564,16 +569,25 @@ class CanJointDriver:
             if not j.latched:
                 self._fault(j, f"bus {j.link.state.value}", latched=False)
             return []
-        if j.error_code and not j.latched:
+        # While enabling, an error code may come from a reply that was already on its way
+        # before the clear-error frame; it only counts if it is still there at the enable timeout.
+        if j.error_code and not j.latched and j.mode != JointMode.ENABLING:
             self._fault(j, f"actuator error {j.error_code:#x}", latched=True)
         frames: list[can.Message] = []
         if j.mode == JointMode.ENABLING:
-            confirmed = j.last_rx > j.enable_started and (j.motor_enabled or not j.codec.reports_enabled)
+            confirmed = (
+                j.last_rx > j.enable_started
+                and not j.error_code
+                and (j.motor_enabled or not j.codec.reports_enabled)
+            )
             if confirmed:
                 j.mode, j.fault = JointMode.ACTIVE, None
                 j.q_sent, j.tau_sent = j.q, 0.0
             elif now - j.enable_started > cfg.enable_timeout:
-                self._fault(j, f"enable not confirmed within {cfg.enable_timeout:g} s", latched=False)
+                if j.error_code:
+                    self._fault(j, f"actuator error {j.error_code:#x}", latched=True)
+                else:
+                    self._fault(j, f"enable not confirmed within {cfg.enable_timeout:g} s", latched=False)
             elif now - j.enable_sent > _ENABLE_RESEND:
                 j.enable_sent = now
                 frames += j.codec.enable()

@@ -94,6 +94,7 @@ class EmulatedMotor(abc.ABC):
         self.torque = 0.0  # Nm, applied
         self.enabled = False
         self.error = 0  # protocol error code latched by inject_error, 0 = none
+        self.sticky = False  # the error survives clear-error frames (a fault that is still there)
         self.muted = False
         self._last = time.monotonic()
 
@@ -137,9 +138,15 @@ class EmulatedMotor(abc.ABC):
         """Monotonic time of the next periodic frame (``inf`` when none)."""
         return math.inf
 
-    def inject_error(self, code: int) -> None:
+    def inject_error(self, code: int, sticky: bool = False) -> None:
         self.error = code
-        self.enabled = False
+        self.sticky = sticky and code != 0
+        if code:
+            self.enabled = False
+
+    def clear_error(self) -> None:
+        if not self.sticky:
+            self.error = 0
 
 
 class MitMotor(EmulatedMotor):
@@ -162,14 +169,14 @@ class MitMotor(EmulatedMotor):
         code = mit.special_code(data)
         if code == mit.ENABLE:
             if self.firmware != "damiao":
-                self.error = 0
+                self.clear_error()
             self.enabled = not self.error
         elif code == mit.DISABLE:
             self.enabled = False
         elif code == mit.SET_ZERO:
             self.position = 0.0
         elif code == mit.CLEAR_ERROR and self.firmware == "damiao":
-            self.error = 0
+            self.clear_error()
         elif code is None and len(data) == 8:
             self.command = mit.unpack_command(data, self.ranges)
         return [] if self.muted else [self.reply()]
@@ -251,16 +258,17 @@ class ODriveMotor(EmulatedMotor):
         elif cmd == odrive.SET_VEL_GAINS:
             self.vel_gain = values[0]
         elif cmd == odrive.CLEAR_ERRORS:
-            self.error = 0
+            self.clear_error()
         elif cmd == odrive.ESTOP:
             self.inject_error(self.error | odrive.ERROR_ESTOP_REQUESTED)
         elif cmd == odrive.SET_ABSOLUTE_POSITION:
             self.position = values[0] * odrive.TURN
         return []
 
-    def inject_error(self, code: int) -> None:
-        super().inject_error(code)
-        self.axis_state = odrive.AXIS_STATE_IDLE
+    def inject_error(self, code: int, sticky: bool = False) -> None:
+        super().inject_error(code, sticky)
+        if code:
+            self.axis_state = odrive.AXIS_STATE_IDLE
 
     def next_cyclic(self) -> float:
         return min(self._next_feedback, self._next_heartbeat)
@@ -368,9 +376,11 @@ class MotorEmulator:
         for name in names or self.motors:
             self.motors[name].muted = muted
 
-    def inject_error(self, name: str, code: int) -> None:
-        """Make motor ``name`` latch error ``code`` (Damiao status nibble, AK error byte, ODrive axis_error)."""
-        self.motors[name].inject_error(code)
+    def inject_error(self, name: str, code: int, sticky: bool = False) -> None:
+        """Make motor ``name`` latch error ``code`` (Damiao status nibble, AK error byte, ODrive
+        axis_error) and drop its power stage. A ``sticky`` error survives clear-error frames until
+        ``inject_error(name, 0)``."""
+        self.motors[name].inject_error(code, sticky)
 
     def bus_off(self, channel: str, duration: float, restarted: bool = True) -> None:
         """Take ``channel`` off the bus for ``duration`` s: an error frame ``CAN_ERR_BUSOFF`` is
@@ -448,7 +458,8 @@ class EmulatorProcess:
         self.args += list(extra_args)
         self.ready_timeout = ready_timeout
         self.output: list[str] = []
-        self._ready = threading.Event()
+        self.ready = False  # the child printed its ready line
+        self._ready = threading.Event()  # ready, or the child's output ended
         self.process: subprocess.Popen[str] | None = None
 
     def __enter__(self) -> EmulatorProcess:
@@ -458,7 +469,8 @@ class EmulatorProcess:
             self.args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
         )
         threading.Thread(target=self._read, daemon=True).start()
-        if not self._ready.wait(self.ready_timeout) or self.process.poll() is not None:
+        self._ready.wait(self.ready_timeout)
+        if not self.ready:
             self.__exit__()
             raise RuntimeError("emulator process did not become ready:\n" + "".join(self.output))
         return self
@@ -468,6 +480,7 @@ class EmulatorProcess:
         for line in self.process.stdout:  # drained to the end, so the child never blocks on a full pipe
             self.output.append(line)
             if line.startswith(_READY):
+                self.ready = True
                 self._ready.set()
         self._ready.set()  # exited: stop waiting
 

@@ -56,7 +56,7 @@ import struct
 import threading
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Final
 
 import can
@@ -154,7 +154,7 @@ class _Sessions:
         self._lock = threading.Lock()
         self._open: dict[str, tuple[zenoh.Session, int]] = {}
 
-    def acquire(self, key: str, make_config: Any) -> zenoh.Session:
+    def acquire(self, key: str, make_config: Callable[[], zenoh.Config]) -> zenoh.Session:
         with self._lock:
             session, users = self._open.get(key, (None, 0))
             if session is None:
@@ -217,13 +217,17 @@ class ZenohCanBus(can.BusABC):
             )
         except zenoh.ZError as exc:
             raise can.CanInitializationError(f"cannot open zenoh session: {exc}") from exc
-        self._pub = self._session.declare_publisher(
-            self.key,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-            priority=zenoh.Priority.REAL_TIME,
-            express=False,
-        )
-        self._sub = self._session.declare_subscriber(self.key, self._on_sample)
+        try:
+            self._pub = self._session.declare_publisher(
+                self.key,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                priority=zenoh.Priority.REAL_TIME,
+                express=False,
+            )
+            self._sub = self._session.declare_subscriber(self.key, self._on_sample)
+        except zenoh.ZError as exc:
+            _SESSIONS.release(self._session_key)
+            raise can.CanInitializationError(f"cannot declare {self.key}: {exc}") from exc
         super().__init__(channel=channel, can_filters=can_filters, **kwargs)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:

@@ -60,7 +60,11 @@ torque_limit = 10.0
 
 
 class Sniffer:
-    """Records every frame on a virtual channel (a second node on the same wire)."""
+    """Records every frame on a virtual channel (a second node on the same wire).
+
+    Frames are stamped with the virtual bus's send time (``time.time()``), not
+    with when this sniffer's thread got round to them, so compare with ``time.time()``.
+    """
 
     def __init__(self, channel: str) -> None:
         import threading
@@ -73,10 +77,8 @@ class Sniffer:
         self.notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
 
     def _on_message(self, msg) -> None:
-        import time
-
         with self._lock:
-            self.frames.append((time.monotonic(), msg))
+            self.frames.append((msg.timestamp, msg))
 
     def snapshot(self, arbitration_id: int | None = None, since: float = 0.0):
         with self._lock:

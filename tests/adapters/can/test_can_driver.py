@@ -100,7 +100,7 @@ def test_commands_are_clamped_and_slew_limited(small):
     driver, emu, sniffer, jm = small
     assert driver.enable()
     dm = jm.joints[0]  # limits [-1, 1] rad, 10 rad/s, 500 Hz -> 0.02 rad per tick
-    since = time.monotonic()
+    since = time.time()
 
     def command_for(seconds: float, **kw) -> None:
         t0 = time.monotonic()
@@ -129,7 +129,7 @@ def test_enable_zero_disable_sequences_on_the_wire(small):
     emu.motors["dm"].position = 0.7  # shaft somewhere; zeroing must make it 0
     driver.set_zero()
     assert wait_until(lambda: emu.motors["dm"].position == 0.0 and emu.motors["ak"].position == 0.0, 1.0)
-    since = time.monotonic()
+    since = time.time()
     assert driver.enable()
     codes = [mit.special_code(bytes(m.data)) for _, m in sniffer.snapshot(0x01, since)]
     assert codes[:2] == [mit.CLEAR_ERROR, mit.ENABLE]  # Damiao: clear error, then enable
@@ -140,7 +140,7 @@ def test_enable_zero_disable_sequences_on_the_wire(small):
         driver.set_zero()
     # zero position (joint) of "dm" is its offset, 0.3 rad
     assert driver.state().positions[0] == pytest.approx(0.3, abs=1e-3)
-    since = time.monotonic()
+    since = time.time()
     driver.disable()
     assert wait_until(lambda: not emu.motors["dm"].enabled and not emu.motors["ak"].enabled, 1.0)
     time.sleep(0.1)
@@ -184,13 +184,13 @@ def test_watchdog_damping_then_disable(small):
     while time.monotonic() - t0 < 0.2:
         driver.command(hold)
         time.sleep(0.002)
-    last_command = time.monotonic()
+    last_command = time.time()
     assert wait_until(lambda: driver.status().mode == DriverMode.DAMPING, 1.0)
-    damping_seen = time.monotonic()
+    damping_seen = time.time()
     assert "watchdog" in driver.status().reason
     assert wait_until(lambda: driver.status().mode == DriverMode.DISABLED, 2.0)
     assert "watchdog" in driver.status().reason
-    assert not emu.motors["dm"].enabled and not emu.motors["ak"].enabled
+    assert wait_until(lambda: not emu.motors["dm"].enabled and not emu.motors["ak"].enabled, 0.5)
     time.sleep(0.05)
 
     dm = jm.joints[0]
@@ -241,6 +241,23 @@ def test_actuator_error_latches_until_clear_faults(small):
     driver.clear_faults()
     assert command_until(lambda: mode_of(driver, "dm") == JointMode.ACTIVE)
     assert emu.motors["dm"].enabled and emu.motors["dm"].error == 0
+
+
+def test_enable_with_a_persisting_actuator_error_fails_and_latches(small):
+    driver, emu, _, _ = small
+    emu.inject_error("dm", 0x9, sticky=True)  # under-voltage that clear-error cannot fix
+    assert not driver.enable()
+    st = joint_status(driver, "dm")
+    assert st.mode == JointMode.FAULT and st.latched and st.error_code == 0x9
+    assert mode_of(driver, "ak") == JointMode.ACTIVE
+    emu.inject_error("dm", 0)  # the supply is back
+    driver.clear_faults()
+    hold = driver.state().positions
+    t0 = time.monotonic()
+    while mode_of(driver, "dm") != JointMode.ACTIVE and time.monotonic() - t0 < 1.0:
+        driver.command(hold)
+        time.sleep(0.002)
+    assert mode_of(driver, "dm") == JointMode.ACTIVE
 
 
 def test_bus_off_restart_recovers_and_re_enables(quadruped):
@@ -356,7 +373,7 @@ def test_odrive_leg_tracks_then_damps_then_idles(odrive_leg):
         assert wait_until(lambda: hip.pos_gain == 0.0, 0.5)  # damping: no stiffness, kd = damping_kd
         assert knee.vel_gain == pytest.approx(2 * math.pi * 1.5 / 81, rel=1e-6)
         assert wait_until(lambda: driver.status().mode == DriverMode.DISABLED, 1.0)
-        assert hip.axis_state == knee.axis_state == odrive.AXIS_STATE_IDLE
+        assert wait_until(lambda: hip.axis_state == knee.axis_state == odrive.AXIS_STATE_IDLE, 0.5)
 
 
 def test_odrive_heartbeat_error_latches_and_estop(odrive_leg):
