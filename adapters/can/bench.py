@@ -1,6 +1,7 @@
 """Loop-rate benchmark: the driver with emulated MIT actuators, in process and across processes.
 
-Two cases, each tracking a 1 Hz, 0.2 rad sine on every joint for ``seconds``:
+Two cases, each tracking a 1 Hz, 0.2 rad sine on every joint for ``seconds``
+(commands at ~500 Hz, the SEIKO reference rate; the driver loop at ``rate_hz``):
 
 - ``virtual``: driver and emulator in this process on python-can ``virtual`` buses;
 - ``zenoh``: the emulator in a child process, frames over :class:`~adapters.can.zenoh_bus.ZenohCanBus`

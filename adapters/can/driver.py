@@ -6,7 +6,7 @@ bus I/O, once per period (``driver.rate_hz`` of the map)::
     1. drain every bus: replies -> latest measured joint state; error frames -> bus state
     2. bus housekeeping: bus-off / failures -> re-open with backoff; recovery -> re-enable
     3. run API requests (enable, disable, estop, set_zero, clear_faults)
-    4. watchdog:  no fresh command() for command_timeout  -> DAMPING
+    4. watchdog:  no fresh command() for command_timeout  -> DAMPING   (counted from when enable() completes)
                   DAMPING for damping_timeout               -> DISABLED (disable frames)
                   a fresh command() while DAMPING           -> ENABLED again
     5. per joint: supervision (reply timeout, actuator error, reported disable) and its frames
@@ -280,7 +280,10 @@ class CanJointDriver:
         self._request(self._do_enable)
         if timeout is None:
             timeout = self.config.enable_timeout + 0.5
-        self._wait(lambda: all(j.mode != JointMode.ENABLING for j in self._joints) and self._mode != DriverMode.DISABLED, timeout)
+        self._wait(
+            lambda: self._mode != DriverMode.DISABLED and all(j.mode != JointMode.ENABLING for j in self._joints),
+            timeout,
+        )
         return all(j.mode == JointMode.ACTIVE for j in self._joints)
 
     def disable(self) -> None:

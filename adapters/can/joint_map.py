@@ -373,7 +373,9 @@ def _parse_channels(raw: Any, err: _Errors) -> dict[str, ChannelConfig]:
     return channels
 
 
-def _parse_joint(raw: dict[str, Any], index: int, channels: Mapping[str, ChannelConfig], err: _Errors) -> JointSpec | None:
+def _parse_joint(
+    raw: dict[str, Any], index: int, channels: Mapping[str, ChannelConfig], err: _Errors
+) -> JointSpec | None:
     name = raw.get("name")
     where = f"joint {name!r}" if isinstance(name, str) and name else f"joints[{index}]"
     n_errors = len(err.lines)
@@ -459,7 +461,9 @@ def _parse_joint(raw: dict[str, Any], index: int, channels: Mapping[str, Channel
     )
 
 
-def _mit_actuator(v: dict[str, Any], bad: Callable[[str, str], None]) -> tuple[mit.Firmware | None, mit.MitRanges | None]:
+def _mit_actuator(
+    v: dict[str, Any], bad: Callable[[str, str], None]
+) -> tuple[mit.Firmware | None, mit.MitRanges | None]:
     """Firmware and ranges from ``actuator`` plus ``ranges``/``firmware`` overrides."""
     overrides = v.get("ranges", {})
     model = mit.ACTUATORS.get(v.get("actuator", ""))

@@ -195,7 +195,9 @@ def test_watchdog_damping_then_disable(small):
 
     dm = jm.joints[0]
     frames = [(t, m) for t, m in sniffer.snapshot(0x01, last_command)]
-    commands = [(t, mit.unpack_command(bytes(m.data), dm.ranges)) for t, m in frames if mit.special_code(bytes(m.data)) is None]
+    commands = [
+        (t, mit.unpack_command(bytes(m.data), dm.ranges)) for t, m in frames if mit.special_code(bytes(m.data)) is None
+    ]
     damping = [c for t, c in commands if t > damping_seen]
     assert len(damping) > 20
     for c in damping:  # kp field 0, kd = damping_kd / g^2 = 0.15, zero torque and velocity

@@ -42,10 +42,8 @@ def test_set_input_pos_feed_forward_saturates_at_int16():
 
 
 def test_state_and_mode_frames():
-    assert (odrive.encode(0, odrive.SET_AXIS_STATE, 8).arbitration_id, hexs(odrive.encode(0, odrive.SET_AXIS_STATE, 8))) == (
-        0x007,
-        "08 00 00 00",
-    )
+    closed_loop = odrive.encode(0, odrive.SET_AXIS_STATE, 8)
+    assert (closed_loop.arbitration_id, hexs(closed_loop)) == (0x007, "08 00 00 00")
     codec = odrive.ODriveCodec(5)
     mode, state = codec.enable()
     assert (mode.arbitration_id, hexs(mode)) == (0xAB, "03 00 00 00 01 00 00 00")  # position, passthrough

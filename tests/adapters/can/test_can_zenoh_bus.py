@@ -54,7 +54,9 @@ frames = st.one_of(
         st.binary(max_size=8),
     ),
     st.builds(
-        lambda i, n, brs: can.Message(arbitration_id=i, data=bytes(n), is_extended_id=False, is_fd=True, bitrate_switch=brs),
+        lambda i, n, brs: can.Message(
+            arbitration_id=i, data=bytes(n), is_extended_id=False, is_fd=True, bitrate_switch=brs
+        ),
         st.integers(0, 0x7FF),
         st.sampled_from([0, 1, 8, 12, 16, 20, 24, 32, 48, 64]),
         st.booleans(),
@@ -98,7 +100,9 @@ def test_default_session_config_is_loopback_only():
 
 def test_zenoh_config_file_is_used(tmp_path):
     path = tmp_path / "z.json5"
-    path.write_text('{ mode: "peer", scouting: { multicast: { enabled: false } }, listen: { endpoints: ["tcp/127.0.0.1:0"] } }')
+    path.write_text(
+        '{ mode: "peer", scouting: { multicast: { enabled: false } }, listen: { endpoints: ["tcp/127.0.0.1:0"] } }'
+    )
     cfg = session_config(zenoh_config=str(path), connect=["tcp/127.0.0.1:9"])
     assert json.loads(cfg.get_json("connect/endpoints")) == ["tcp/127.0.0.1:9"]
     assert json.loads(cfg.get_json("transport/link/tx/lease")) == 10000  # the file's (zenoh default), not ours
