@@ -18,6 +18,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from seiko.environment import Prop, PropError, parse_props
 from seiko.robot import FrameSpec, LimitSpec, Robot, resolve_uri
 
 ContactKind = Literal["plane", "point"]
@@ -96,6 +97,7 @@ class Preset:
     effectors: tuple[EffectorSpec, ...]
     pose_filter: dict[str, Any]
     force_filter: dict[str, Any]
+    props: tuple[Prop, ...] = ()
     source: Path | None = None
 
     def robot(self, with_visuals: bool = False) -> Robot:
@@ -205,7 +207,11 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         effectors.append(EffectorSpec(name=effector_name, **kwargs))
     pose_filter = reader.raw("pose_filter") or {}
     force_filter = reader.raw("force_filter") or {}
-    reader.done(extra=("effector_defaults", "effectors", "pose_filter", "force_filter"))
+    try:
+        props = parse_props(reader.raw("props"), where)
+    except PropError as error:
+        raise PresetError(str(error)) from None
+    reader.done(extra=("effector_defaults", "effectors", "pose_filter", "force_filter", "props"))
     return Preset(
         name=name,
         description=description,
@@ -220,6 +226,7 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         effectors=tuple(effectors),
         pose_filter=dict(pose_filter),
         force_filter=dict(force_filter),
+        props=props,
         source=source,
     )
 

@@ -146,36 +146,21 @@ class Retargeter:
         sets the contact wrenches and torques. Returns whether it found an equilibrium.
         """
         seiko, robot = self.seiko, self.robot
-        q = robot.q_default.copy()
-        if joint_positions is not None:
-            joints = np.asarray(joint_positions, dtype=float)
-            if joints.shape != (robot.nj,) or not np.all(np.isfinite(joints)):
-                raise ValueError(f"expected {robot.nj} finite joint positions, got shape {joints.shape}")
-            q[robot.nq_base :] = joints
-        joints = q[robot.nq_base :]
-        outside = (joints < seiko.q_lower) | (joints > seiko.q_upper)
-        for i in np.nonzero(outside)[0]:
-            log.warning("joint %s at %.3f is outside [%.3f, %.3f]: clamped", robot.joint_names[i],
-                        joints[i], seiko.q_lower[i], seiko.q_upper[i])
-        np.clip(joints, seiko.q_lower, seiko.q_upper, out=joints)
+        q = initial_configuration(robot, self.preset, joint_positions)
         seiko.q = q
         seiko.v = np.zeros(robot.nv)
         for name in seiko.effectors:
             self.switching.start_disabled(name)
         seiko.update_kinematics()
-        defaults = [e for e in self.preset.effectors if e.enabled]
-        if robot.floating_base and defaults:
-            centre = np.mean([seiko.effector_pose(e.name)[0] for e in defaults], axis=0)
-            q[:3] -= centre
-            seiko.update_kinematics()
         seiko.posture_target = q[robot.nq_base :].copy()
         for name, effector in seiko.effectors.items():
             effector.target_position, effector.target_rotation = seiko.effector_pose(name)
             self.filters[name].reset(effector.target_position, effector.target_rotation)
             self.commands[name] = None
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
-        for spec in defaults:
-            self.switching.start_enabled(spec.name)
+        for spec in self.preset.effectors:
+            if spec.enabled:
+                self.switching.start_enabled(spec.name)
         solution = solve_static_id(seiko)
         seiko.hold()
         self.time = 0.0
@@ -346,6 +331,34 @@ class Retargeter:
     def _check_effector(self, name: str) -> None:
         if name not in self.seiko.effectors:
             raise KeyError(f"unknown effector {name!r}; {self.preset.name} has {self.effector_names}")
+
+
+def initial_configuration(robot: Robot, preset: Preset, joint_positions: np.ndarray | None = None) -> np.ndarray:
+    """The configuration SEIKO starts from (and a simulator should start the robot in).
+
+    Joints: ``joint_positions`` (nj, e.g. measured) or the preset's default posture, clamped
+    into the enforced limits. A floating base keeps the posture's orientation and is placed so
+    that the preset's default contacts are centred on the world origin (their mean position at
+    x = y = z = 0).
+    """
+    q = robot.q_default.copy()
+    if joint_positions is not None:
+        joints = np.asarray(joint_positions, dtype=float)
+        if joints.shape != (robot.nj,) or not np.all(np.isfinite(joints)):
+            raise ValueError(f"expected {robot.nj} finite joint positions, got shape {joints.shape}")
+        q[robot.nq_base :] = joints
+    joints = q[robot.nq_base :]
+    lower, upper = robot.limits.position_lower, robot.limits.position_upper
+    for i in np.nonzero((joints < lower) | (joints > upper))[0]:
+        log.warning("joint %s at %.3f is outside [%.3f, %.3f]: clamped", robot.joint_names[i], joints[i], lower[i], upper[i])
+    joints[:] = np.minimum(np.maximum(joints, lower), upper)
+    defaults = [e for e in preset.effectors if e.enabled]
+    if robot.floating_base and defaults:
+        data = robot.model.createData()
+        pin.framesForwardKinematics(robot.model, data, q)
+        centre = np.mean([data.oMf[robot.frame_id(e.frame)].translation for e in defaults], axis=0)
+        q[:3] -= centre
+    return q
 
 
 def _with_mode(params: PoseFilterParams, relative: bool) -> PoseFilterParams:

@@ -5,6 +5,7 @@
     robot = "talos"            # preset name (or a path to a preset file)
     dt = 0.002                 # s
     duration = 12.0            # s
+    # optional [[props]]: boxes to make contacts on (seiko.environment)
 
     [[events]]
     t = 0.5                    # s
@@ -30,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seiko.environment import Prop, PropError, parse_props
 from seiko.retargeter import ContactAction
 
 
@@ -64,6 +66,7 @@ class Scenario:
     dt: float
     duration: float
     events: tuple[Event, ...]
+    props: tuple[Prop, ...] = ()
     source: Path | None = None
 
     @property
@@ -85,9 +88,13 @@ def parse_scenario(text: str, source: Path | None = None, effectors: list[str] |
         raise ScenarioError(f"{where}: {error}") from None
     text_lines = text.splitlines()
     headers = [i for i, line in enumerate(text_lines) if re.match(r"\s*\[\[\s*events\s*\]\]", line)]
-    unknown = sorted(set(data) - {"robot", "dt", "duration", "events"})
+    unknown = sorted(set(data) - {"robot", "dt", "duration", "events", "props"})
     if unknown:
-        raise ScenarioError(f"{where}: unknown field {unknown[0]!r} (allowed: robot, dt, duration, events)")
+        raise ScenarioError(f"{where}: unknown field {unknown[0]!r} (allowed: robot, dt, duration, events, props)")
+    try:
+        props = parse_props(data.get("props"), where)
+    except PropError as error:
+        raise ScenarioError(str(error)) from None
     robot = data.get("robot")
     if not isinstance(robot, str) or not robot:
         raise ScenarioError(f"{where}: field 'robot' must be a preset name")
@@ -101,7 +108,7 @@ def parse_scenario(text: str, source: Path | None = None, effectors: list[str] |
         block = (headers[index], headers[index + 1] if index + 1 < len(headers) else len(text_lines)) if index < len(headers) else None
         events.append(_event(entry, _Locator(where, index, text_lines, block), effectors))
     events.sort(key=lambda e: e.t)
-    return Scenario(robot, dt, duration, tuple(events), source)
+    return Scenario(robot, dt, duration, tuple(events), props, source)
 
 
 class _Locator:

@@ -145,7 +145,10 @@ class SeikoQP:
         self.tau = np.zeros(self.nj)
         self.posture_target = robot.joints(self.q).copy()
         self.base_residual = np.zeros(self.nb)
+        # Debug / comparison switches. Plain IK = both on: contacts held and targets tracked, but
+        # no balance, torque, joint-limit or contact-stability constraint (NOT safe on a robot).
         self.disable_inequalities = False
+        self.disable_equilibrium = False
         self._dt = 0.0
 
         limits = robot.limits
@@ -186,6 +189,12 @@ class SeikoQP:
         """World position and rotation of an effector frame at the current ``q``."""
         placement = self.data.oMf[self.effectors[name].frame_id]
         return placement.translation.copy(), placement.rotation.copy()
+
+    def set_plain_ik(self, on: bool) -> None:
+        """IK without feasibility: a baseline to compare SEIKO against, never for a robot."""
+        self.disable_inequalities = self.disable_equilibrium = on
+        self._layout = None
+        self.solver.reset()
 
     def set_contact(self, name: str, enabled: bool) -> None:
         """Add or remove an effector's force variables (``toggleContact``, §7.3).
@@ -251,7 +260,7 @@ class SeikoQP:
             x_lower[columns], x_upper[columns] = -contact.rate_limits(), contact.rate_limits()
         diagonal = np.zeros(n)
         diagonal[nb:nv] = self.w_velocity + self.w_posture
-        m_eq = sum(6 if c.is_plane else 3 for c in contacts) + nb
+        m_eq = sum(6 if c.is_plane else 3 for c in contacts) + (0 if self.disable_equilibrium else nb)
         self._layout = _Layout(
             dt, contacts, free, points, n, var_slices, ineq_slices, m_cost, m_eq,
             weights, G, g_lower, g_upper, x_lower, x_upper, diagonal,
@@ -353,7 +362,7 @@ class SeikoQP:
                 A_eq[row : row + 3, :nv] = J[:3]
                 row += 3
         b_eq[:row] *= inv_dt
-        if nb:
+        if nb and not self.disable_equilibrium:
             A_eq[row:] = E[:nb]
             b_eq[row:] = -inv_dt * self.base_residual
 

@@ -8,6 +8,7 @@ the QP assembly and the solver.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
@@ -17,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from seiko.preset import Preset, load_preset
+from seiko.preset import Preset, available_presets, load_preset
 from seiko.retargeter import Retargeter
+from seiko.solvers import DEFAULT_SOLVER, SOLVERS
 
 DT = 0.002
 
@@ -111,7 +113,20 @@ def format_table(results: dict[str, dict]) -> str:
     return "\n".join(rows)
 
 
-def main(robots: list[str] | None, solver: str, as_json: bool, steps: int, e2e: bool = False, seconds: float = 15.0) -> int:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robot", action="append", choices=available_presets(), help="only these robots (repeatable)")
+    parser.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
+    parser.add_argument("--steps", type=int, default=3000, help="timed steps per configuration")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--e2e", action="store_true", help="end-to-end latency and loop jitter over Zenoh (3 processes)")
+    parser.add_argument("--seconds", type=float, default=15.0, help="duration of the --e2e run")
+
+
+def main(args: argparse.Namespace) -> int:
+    return bench(args.robot, args.solver, args.json, args.steps, args.e2e, args.seconds)
+
+
+def bench(robots: list[str] | None, solver: str, as_json: bool, steps: int, e2e: bool = False, seconds: float = 15.0) -> int:
     if e2e:
         result = run_e2e(robots[0] if robots else "talos", seconds=seconds)
         print(json.dumps(result, indent=2) if as_json else format_e2e(result))

@@ -1,88 +1,36 @@
-"""The ``seiko`` command line: one entry point, one subcommand per tool or process."""
+"""The ``seiko`` command line: one entry point, one subcommand per tool or process.
+
+Each subcommand lives in its own module with ``add_arguments(parser)`` and ``main(args) -> int``;
+``SUBCOMMANDS`` lists them.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import sys
 
-from seiko.preset import available_presets
-from seiko.solvers import DEFAULT_SOLVER, SOLVERS
-
-
-def _retarget(args: argparse.Namespace) -> int:
-    from services.retarget import main
-
-    return main(args.scenario, args.log, args.solver)
-
-
-def _bench(args: argparse.Namespace) -> int:
-    from services.bench import main
-
-    return main(args.robot, args.solver, args.json, args.steps, args.e2e, args.seconds)
-
-
-def _robot(args: argparse.Namespace) -> int:
-    from services.robot import main
-
-    return main(args)
-
-
-def _operator(args: argparse.Namespace) -> int:
-    from services.operator import main
-
-    return main(args)
-
-
-def _adapter(args: argparse.Namespace) -> int:
-    from services.adapter_cli import main
-
-    return main(args)
-
-
-def _demo(args: argparse.Namespace) -> int:
-    from services.demo import main
-
-    return main(args)
+SUBCOMMANDS = [
+    # (name, module, help)
+    ("retarget", "services.retarget", "run a scenario offline and print a summary"),
+    ("bench", "services.bench", "time whole retargeting steps (or --e2e: latency over Zenoh)"),
+    ("robot", "services.robot", "the robot-side service: SEIKO at a fixed rate over Zenoh"),
+    ("operator", "services.operator", "the operator-side process"),
+    ("adapter", "services.adapter_cli", "an adapter: simulated robot or CAN drives"),
+    ("demo", "services.demo", "robot + simulated robot + scripted operator on this machine"),
+]
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="seiko", description="Feasible multi-contact teleoperation (SEIKO)")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True)
-
-    p = sub.add_parser("retarget", help="run a scenario offline and print a summary")
-    p.add_argument("scenario", help="scenario TOML file")
-    p.add_argument("--log", help="write the run to this NPZ file")
-    p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
-    p.set_defaults(func=_retarget)
-
-    p = sub.add_parser("bench", help="time whole retargeting steps")
-    p.add_argument("--robot", action="append", choices=available_presets(), help="only these robots (repeatable)")
-    p.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
-    p.add_argument("--steps", type=int, default=3000, help="timed steps per configuration")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--e2e", action="store_true", help="end-to-end latency and loop jitter over Zenoh (3 processes)")
-    p.add_argument("--seconds", type=float, default=15.0, help="duration of the --e2e run")
-    p.set_defaults(func=_bench)
-
-    from services import adapter_cli, demo, operator, robot
-
-    p = sub.add_parser("robot", help="the robot-side service: SEIKO at a fixed rate over Zenoh")
-    robot.add_arguments(p)
-    p.set_defaults(func=_robot)
-
-    p = sub.add_parser("operator", help="the operator-side process")
-    operator.add_arguments(p)
-    p.set_defaults(func=_operator)
-
-    p = sub.add_parser("adapter", help="an adapter: simulated robot or CAN drives")
-    adapter_cli.add_arguments(p)
-    p.set_defaults(func=_adapter)
-
-    p = sub.add_parser("demo", help="robot + simulated robot + scripted operator on this machine")
-    demo.add_arguments(p)
-    p.set_defaults(func=_demo)
+    for name, module_name, help_text in SUBCOMMANDS:
+        module = importlib.import_module(module_name)
+        subparser = sub.add_parser(name, help=help_text, description=(module.__doc__ or "").strip().split("\n\n")[0])
+        module.add_arguments(subparser)
+        subparser.set_defaults(func=module.main)
     return parser
 
 

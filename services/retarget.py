@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -10,9 +11,20 @@ import numpy as np
 from seiko.offline import run_scenario
 from seiko.preset import load_preset
 from seiko.scenario import ScenarioError, load_scenario, parse_scenario
+from seiko.solvers import DEFAULT_SOLVER, SOLVERS
 
 
-def main(scenario_path: str, log_path: str | None, solver: str) -> int:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="scenario TOML file")
+    parser.add_argument("--log", help="write the run to this NPZ file")
+    parser.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
+
+
+def main(args: argparse.Namespace) -> int:
+    return retarget(args.scenario, args.log, args.solver)
+
+
+def retarget(scenario_path: str, log_path: str | None, solver: str) -> int:
     path = Path(scenario_path)
     try:
         scenario = load_scenario(path)

@@ -85,6 +85,7 @@ class RobotConfig:
     solver: str = "daqp"
     dt_ahead: float = 0.006  # s
     summary_path: str | None = None
+    plain_ik: bool = False  # UNSAFE baseline: no feasibility constraints and no check
 
 
 class Lease:
@@ -141,6 +142,10 @@ class RobotService:
         self.keys = Keys(config.robot_id)
         self.retargeter = Retargeter(self.preset, solver=config.solver, dt_ahead=config.dt_ahead)
         self.robot = self.retargeter.robot
+        if config.plain_ik:
+            log.warning("PLAIN IK MODE: no balance, torque or contact constraints and no feasibility check. "
+                        "For comparisons in simulation only.")
+            self.retargeter.seiko.set_plain_ik(True)
         self.effector_names = set(self.retargeter.effector_names)
         self.checker = FeasibilityChecker(self.robot)
         self.sequencer = Sequencer(f"robot/{config.robot_id}")
@@ -325,7 +330,7 @@ class RobotService:
             self.publish_held()
             return
         report = self.checker.check(self.retargeter.seiko.q, self.retargeter.seiko.tau, self.retargeter.contact_samples())
-        if not report.feasible:
+        if not report.feasible and not self.config.plain_ik:
             self.infeasible += 1
             self.fault("feasibility check failed: " + report.summary())
             self.publish_held()
@@ -556,6 +561,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--command-timeout", type=float, default=0.5, help="s of operator silence before targets freeze")
     parser.add_argument("--max-command-age", type=float, default=0.5, help="s; older commands are stale (0: off)")
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
+    parser.add_argument("--plain-ik", action="store_true",
+                        help="UNSAFE comparison baseline: drop every feasibility constraint and check")
     zsession.add_arguments(parser, robot_side=True)
 
 
@@ -563,7 +570,7 @@ def main(args: argparse.Namespace) -> int:
     config = RobotConfig(
         preset=args.preset, robot_id=args.robot_id, rate=args.rate, init_timeout=args.init_timeout,
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
-        solver=args.solver, summary_path=args.summary,
+        solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -111,10 +111,10 @@ def test_an_exception_inside_the_step_is_caught_and_held(talos):
 
 
 def test_without_the_equilibrium_constraints_the_same_command_is_infeasible(talos_preset, talos_robot):
-    """Plain IK (no inequalities, no base equilibrium in the check) breaks the limits."""
+    """Plain IK (no balance, torque, limit or contact constraints) breaks the limits."""
     talos = Retargeter(talos_preset, robot=talos_robot)
     assert talos.reset()
-    talos.seiko.disable_inequalities = True
+    talos.seiko.set_plain_ik(True)
     start, _ = talos.effector_pose("left_hand")
     talos.set_pose_target("left_hand", start + np.array([1.0, 0.3, 0.3]))
     checker = FeasibilityChecker(talos_robot)
