@@ -39,6 +39,7 @@ class Measurement:
     torques: np.ndarray
     base_pose: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [x y z qx qy qz qw] or empty
     wrenches: dict[str, np.ndarray] = field(default_factory=dict)  # effector → world [f; τ] on the robot
+    valid: bool = True  # False until every joint has been measured: nothing is published then
 
 
 class Backend(Protocol):
@@ -147,6 +148,8 @@ class AdapterNode:
             log.warning("no reference for %.0f ms: holding", self.config.watchdog_timeout * 1e3)
             self.backend.hold()
         measurement = self.backend.step(dt)
+        if not measurement.valid:
+            return measurement
         header = self.sequencer.header(Kind.JOINT_STATE)
         self._state_pub.put(
             JointState(header, measurement.positions, measurement.velocities, measurement.torques, measurement.base_pose).encode()

@@ -22,7 +22,7 @@ import pinocchio as pin
 from seiko.feasibility import FeasibilityChecker
 from seiko.preset import Preset, load_preset
 from seiko.retargeter import Retargeter, rotation_from_wxyz
-from seiko.scenario import ContactEvent, PoseEvent, Scenario
+from seiko.scenario import ContactEvent, PoseEvent, Scenario, WrenchEvent
 from seiko.solvers import DEFAULT_SOLVER
 
 
@@ -122,14 +122,24 @@ def run_scenario(
         arrays[f"target__{name}"] = np.zeros((n, 7))
     commanded: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
     events = list(scenario.events)
+    pushes: dict[str, float] = {}  # effector -> time its external wrench ends
     log_events: list[tuple[float, str]] = []
     failed = infeasible = 0
     worst = {"torque": 0.0, "base": 0.0, "friction": 0.0, "cop": 0.0, "margin": np.inf, "drift": 0.0}
     for k in range(n):
         while events and events[0].t <= retargeter.time + 1e-9:
             event = events.pop(0)
+            if isinstance(event, WrenchEvent):
+                retargeter.set_external_wrench(event.effector, np.array(event.wrench))
+                pushes[event.effector] = event.t + event.duration
+                log_events.append((retargeter.time, _describe(event)))
+                continue
             reason = _apply(retargeter, event, commanded)
             log_events.append((retargeter.time, reason or _describe(event)))
+        for name, end in list(pushes.items()):
+            if retargeter.time >= end - 1e-9:
+                retargeter.set_external_wrench(name, None)
+                del pushes[name]
         start = time.perf_counter()
         result = retargeter.update(scenario.dt)
         arrays["step_time"][k] = time.perf_counter() - start
@@ -198,6 +208,8 @@ def _apply(retargeter: Retargeter, event, commanded: dict) -> str | None:
 
 
 def _describe(event) -> str:
+    if isinstance(event, WrenchEvent):
+        return f"{event.effector} pushed with {list(event.wrench)} for {event.duration} s"
     if isinstance(event, PoseEvent):
         what = f"offset {list(event.offset)}" if event.offset is not None else f"position {list(event.position)}"
         return f"{event.effector} target {what}"

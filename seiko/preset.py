@@ -18,6 +18,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
+from seiko.admittance import AdmittanceParams
 from seiko.environment import Prop, PropError, parse_props
 from seiko.robot import FrameSpec, LimitSpec, Robot, resolve_uri
 
@@ -57,6 +58,11 @@ class EffectorSpec:
     weight_wrench_disabling: float = 1e4
     weight_push: float = 1e4
     normal: tuple[float, float, float] | None = None  # world contact normal (points)
+    admittance: AdmittanceParams | None = None  # None: the defaults of the contact kind
+
+    @property
+    def admittance_params(self) -> AdmittanceParams:
+        return self.admittance if self.admittance is not None else AdmittanceParams.for_contact(self.contact)
 
     @property
     def is_plane(self) -> bool:
@@ -204,6 +210,10 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         for key in ("cop_half_size", "normal_force", "normal"):
             if key in kwargs and kwargs[key] is not None:
                 kwargs[key] = tuple(float(x) for x in kwargs[key])
+        if "admittance" in kwargs:
+            table = _Reader(kwargs["admittance"], where, prefix=f"effectors.{effector_name}.admittance.")
+            base = AdmittanceParams.for_contact(kwargs["contact"])
+            kwargs["admittance"] = AdmittanceParams(**{**base.__dict__, **table.dataclass_kwargs(AdmittanceParams)})
         effectors.append(EffectorSpec(name=effector_name, **kwargs))
     pose_filter = reader.raw("pose_filter") or {}
     force_filter = reader.raw("force_filter") or {}

@@ -24,6 +24,7 @@ from enum import Enum
 import numpy as np
 import pinocchio as pin
 
+from seiko.admittance import admittance_velocity
 from seiko.constraint_ratios import constraint_ratios
 from seiko.contact import ContactPhase
 from seiko.contact_switching import ContactSwitching
@@ -124,6 +125,8 @@ class Retargeter:
         self.filters = {name: FilterPoseCommand(self.pose_filter_params) for name in self.seiko.effectors}
         self.commands: dict[str, PoseCommand | None] = {name: None for name in self.seiko.effectors}
         self.velocity_commands = {name: (np.zeros(3), np.zeros(3)) for name in self.seiko.effectors}
+        self.external_wrenches = {name: np.zeros(6) for name in self.seiko.effectors}
+        self.admittance_enabled = True
         self.dt_ahead = dt_ahead
         self.fade_in = fade_in
         self.time = 0.0
@@ -158,6 +161,7 @@ class Retargeter:
             self.filters[name].reset(effector.target_position, effector.target_rotation)
             self.commands[name] = None
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+            self.external_wrenches[name] = np.zeros(6)
         for spec in self.preset.effectors:
             if spec.enabled:
                 self.switching.start_enabled(spec.name)
@@ -199,6 +203,13 @@ class Retargeter:
             np.zeros(3) if angular is None else np.array(angular, dtype=float),
         )
 
+    def set_external_wrench(self, name: str, wrench: np.ndarray | None) -> None:
+        """The measured external wrench ``[f; τ]`` (N, Nm, world) on an effector, applied on the
+        robot; it holds until replaced (``None`` clears it). On a free effector it moves the
+        target through the admittance law (``seiko.admittance``); contacts ignore it."""
+        self._check_effector(name)
+        self.external_wrenches[name] = np.zeros(6) if wrench is None else np.array(wrench, dtype=float)
+
     def request_contact(self, name: str, action: ContactAction | str) -> str | None:
         """Ask to make / break a contact or toggle push mode; returns the reason if refused."""
         self._check_effector(name)
@@ -221,6 +232,7 @@ class Retargeter:
         """
         for name, effector in self.seiko.effectors.items():
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+            self.external_wrenches[name] = np.zeros(6)
             self.switching.set_normal_force_velocity(name, 0.0)
             if not effector.enabled:
                 position, rotation = self.seiko.effector_pose(name)
@@ -245,6 +257,9 @@ class Retargeter:
             center_p, center_R = seiko.effector_pose(name)
             command = self.commands[name]
             v_lin, v_ang = self.velocity_commands[name]
+            if self.admittance_enabled and np.any(self.external_wrenches[name]):
+                a_lin, a_ang = admittance_velocity(self.external_wrenches[name], effector.spec.admittance_params)
+                v_lin, v_ang = v_lin + a_lin, v_ang + a_ang
             if command is None:
                 raw_p, raw_R, relative, clutch = center_p, center_R, True, False
             else:

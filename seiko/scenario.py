@@ -18,6 +18,12 @@
     contact = "right_foot"
     action = "disable"         # enable | disable | push_on | push_off
 
+    [[events]]
+    t = 6.0
+    effector = "right_hand"
+    wrench = [20.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # N, Nm, world: a push, for `duration` s
+    duration = 3.0
+
 Errors name the event, its line in the file and the field.
 """
 
@@ -51,13 +57,24 @@ class PoseEvent:
 
 
 @dataclass(frozen=True)
+class WrenchEvent:
+    """An external wrench ``[fx, fy, fz, τx, τy, τz]`` (N, Nm, world) on an effector, applied on
+    the robot from ``t`` for ``duration`` s: a person pushing it (the admittance input)."""
+
+    t: float
+    effector: str
+    wrench: tuple[float, float, float, float, float, float]
+    duration: float
+
+
+@dataclass(frozen=True)
 class ContactEvent:
     t: float
     contact: str
     action: ContactAction
 
 
-Event = PoseEvent | ContactEvent
+Event = PoseEvent | ContactEvent | WrenchEvent
 
 
 @dataclass(frozen=True)
@@ -138,6 +155,14 @@ def _event(entry: dict, locate: _Locator, effectors: list[str] | None) -> Event:
     t = entry.get("t")
     if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t) or t < 0:
         raise ScenarioError(f"{locate('t')}: field 't' must be a time >= 0 in seconds")
+    if "effector" in entry and "wrench" in entry:
+        _no_unknown(entry, {"t", "effector", "wrench", "duration"}, locate)
+        name = _name(entry["effector"], "effector", locate, effectors)
+        wrench = _vector(entry, "wrench", 6, locate)
+        duration = entry.get("duration")
+        if not isinstance(duration, (int, float)) or isinstance(duration, bool) or not math.isfinite(duration) or duration <= 0:
+            raise ScenarioError(f"{locate('duration')}: field 'duration' must be a positive number of seconds")
+        return WrenchEvent(float(t), name, wrench, float(duration))
     if "effector" in entry:
         allowed = {"t", "effector", "position", "offset", "orientation_wxyz"}
         _no_unknown(entry, allowed, locate)

@@ -38,6 +38,7 @@ import pinocchio as pin
 
 from seiko.contact import EffectorState
 from seiko.equilibrium import ExternalForces, static_residual_derivative
+from seiko.filters import clamp_norm
 from seiko.preset import EffectorSpec, Weights
 from seiko.qp_problem import QPProblem, QPSolution, QPStatus
 from seiko.robot import Robot
@@ -59,12 +60,6 @@ def contact_frame(normal: tuple[float, float, float] | None, rotation: np.ndarra
             break
     x = x / np.linalg.norm(x)
     return np.column_stack((x, np.cross(z, x), z))
-
-
-def clamp_norm(vector: np.ndarray, limit: float) -> np.ndarray:
-    """``vector`` scaled down to norm ``limit`` when it is longer."""
-    norm = float(np.sqrt(vector @ vector))
-    return vector * (limit / norm) if norm > limit else vector
 
 
 @dataclass

@@ -371,6 +371,13 @@ class MotorEmulator:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
+    def set_joint_positions(self, positions: dict[str, float]) -> None:
+        """Place the shafts so that these joints (joint side, rad) are where the robot stands."""
+        for name, q in positions.items():
+            motor = self.motors[name]
+            motor.position = motor.spec.transmission.position_to_motor(float(q))
+            motor.velocity = 0.0
+
     def mute(self, *names: str, muted: bool = True) -> None:
         """Stop (or resume) replies from the named motors (all when none named)."""
         for name in names or self.motors:
@@ -508,6 +515,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--connect", action="append", help="zenoh endpoint to connect to (repeatable)")
     p.add_argument("--inertia", type=float, default=MotorPhysics.inertia, help="kg m^2")
     p.add_argument("--damping", type=float, default=MotorPhysics.damping, help="Nm s/rad")
+    p.add_argument("--posture", metavar="PRESET", help="start the joints at this robot preset's default posture")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s")
 
@@ -519,6 +527,12 @@ def main(argv: list[str] | None = None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     emulator = MotorEmulator(jm, physics=MotorPhysics(args.inertia, args.damping), channels=args.channels)
+    if args.posture:
+        from seiko.preset import load_preset
+
+        robot = load_preset(args.posture).robot()
+        joints = robot.q_default[robot.nq_base :]
+        emulator.set_joint_positions({n: joints[i] for i, n in enumerate(robot.joint_names) if n in emulator.motors})
     emulator.start()
     try:
         print(f"{_READY}: {len(emulator.motors)} motors", flush=True)

@@ -1,0 +1,84 @@
+"""``seiko adapter can``: a robot's joints on CAN drives (any python-can interface).
+
+::
+
+    seiko adapter can --preset go2 --map deploy/can/quadruped_go2_mit.toml            # socketcan, as mapped
+    seiko adapter can --preset go2 --map ... --interface zenoh --bus-connect tcp/...  # a CAN-over-Zenoh gateway
+
+The driver enables the drives at start, tracks ``reference`` and falls back to damping, then
+disable, when references stop (its own watchdog, the one nearest to the hardware).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import threading
+
+from adapters.adapter import AdapterConfig, AdapterNode
+from adapters.can.backend import CanBackend
+from adapters.can.driver import CanJointDriver
+from adapters.can.joint_map import load_joint_map
+from seiko.preset import load_preset
+from seiko.protocol import Keys
+from services import session as zsession
+
+log = logging.getLogger("seiko.adapter")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--preset", required=True, help="robot preset whose joints the map drives")
+    parser.add_argument("--map", required=True, help="joint map TOML (deploy/can/*.toml)")
+    parser.add_argument("--interface", help="python-can interface for every channel (default: the map's)")
+    parser.add_argument("--channel-prefix", default="", help="python-can channel = prefix + channel name")
+    parser.add_argument("--bus-connect", action="append", help="zenoh CAN interface: endpoint of the gateway")
+    parser.add_argument("--bus-listen", action="append", help="zenoh CAN interface: endpoint to listen on")
+    parser.add_argument("--rate", type=float, default=500.0, help="reference loop rate, Hz (default: 500)")
+    parser.add_argument("--watchdog", type=float, default=0.1, help="s without a reference before holding")
+    parser.add_argument("--name", default="can", help="adapter identity (default: can)")
+    parser.add_argument("--enable-timeout", type=float, default=5.0, help="s to wait for every drive to enable")
+    parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
+    zsession.add_arguments(parser, robot_side=False)
+
+
+def run_can(args: argparse.Namespace) -> int:
+    preset = load_preset(args.preset)
+    robot = preset.robot()
+    joint_map = load_joint_map(args.map)
+    if args.interface:
+        options = {}
+        if args.interface == "zenoh":
+            options = {k: v for k, v in (("connect", args.bus_connect), ("listen", args.bus_listen)) if v}
+        joint_map = joint_map.with_buses(args.interface, args.channel_prefix, **options)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    driver = CanJointDriver(joint_map)
+    backend = CanBackend(driver, robot.joint_names, robot.nv_base)
+    driver.start()
+    session = zsession.open_session(args)
+    node = None
+    try:
+        if not driver.enable(timeout=args.enable_timeout):
+            log.error("drives not all enabled: %s", json.dumps(driver.status().faults))
+        node = AdapterNode(
+            session, Keys(args.robot_id), backend,
+            robot.model.lowerPositionLimit[robot.nq_base :], robot.model.upperPositionLimit[robot.nq_base :],
+            robot.model.velocityLimit[robot.nv_base :],
+            AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name),
+        )
+        summary = node.run(stop)
+        summary["driver"] = driver.status().as_dict()
+    finally:
+        if node is not None:
+            node.close()
+        driver.disable()
+        driver.stop()
+        zsession.close_session(session)
+    log.info("CAN adapter stopped: %s", json.dumps({k: v for k, v in summary.items() if k != "driver"}))
+    if args.summary:
+        with open(args.summary, "w") as handle:
+            json.dump(summary, handle, indent=2, default=str)
+    return 0
