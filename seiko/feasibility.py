@@ -45,12 +45,14 @@ class ContactSample:
 
     ``wrench``: plane, local ``[f; τ]`` (6); point, the world force (3). ``rotation`` is the
     point-contact frame ``C`` (world; z = normal). ``normal_force_max`` is the upper bound.
+    ``target_position``/``target_rotation``: where the contact was made (``None`` for a contact
+    that moves by design, like a grasp: no drift check).
     """
 
     spec: EffectorSpec
     wrench: np.ndarray
-    target_position: np.ndarray
-    target_rotation: np.ndarray
+    target_position: np.ndarray | None
+    target_rotation: np.ndarray | None
     rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
     normal_force_max: float | None = None
 
@@ -172,12 +174,11 @@ class FeasibilityChecker:
         if spec.is_plane and fn > 1e-9:
             half_x, half_y = spec.cop_half_size
             cop_ratio = max(abs(local[4]) / (half_x * fn), abs(local[3]) / (half_y * fn))
-        position_drift = float(np.linalg.norm(placement.translation - contact.target_position))
-        orientation_drift = (
-            float(np.linalg.norm(pin.log3(contact.target_rotation @ placement.rotation.T)))
-            if spec.is_plane
-            else 0.0
-        )
+        position_drift = orientation_drift = 0.0
+        if contact.target_position is not None:
+            position_drift = float(np.linalg.norm(placement.translation - contact.target_position))
+        if contact.target_rotation is not None and spec.is_plane:
+            orientation_drift = float(np.linalg.norm(pin.log3(contact.target_rotation @ placement.rotation.T)))
         if position_drift > tol.position_drift:
             violations.append(f"{spec.name}: contact moved {position_drift * 1e3:.2f} mm")
         if orientation_drift > tol.orientation_drift:

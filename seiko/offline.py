@@ -19,11 +19,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from seiko.feasibility import FeasibilityChecker
+from seiko.bimanual import BimanualQP
+from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.preset import Preset, load_preset
 from seiko.retargeter import Retargeter, rotation_from_wxyz
 from seiko.scenario import ContactEvent, PoseEvent, Scenario, WrenchEvent
 from seiko.solvers import DEFAULT_SOLVER
+
+
+MAX_EVENTS_SHOWN = 40
 
 
 @dataclass
@@ -50,7 +54,7 @@ class RunSummary:
             f"step time           p50 {self.step_time_p50 * 1e6:7.0f} us   p99 {self.step_time_p99 * 1e6:7.0f} us",
             f"QP solve time       p50 {self.solve_time_p50 * 1e6:7.0f} us   p99 {self.solve_time_p99 * 1e6:7.0f} us",
             f"max torque ratio    {self.max_torque_ratio:.4f}",
-            f"max base residual   {self.max_base_residual:.2e} N",
+            f"max equilibrium residual {self.max_base_residual:.2e} N (base, or carried object)",
             f"max friction ratio  {self.max_friction_ratio:.4f}",
             f"max CoP ratio       {self.max_cop_ratio:.4f}",
             f"min joint margin    {self.min_position_margin:.4f} rad",
@@ -58,8 +62,10 @@ class RunSummary:
         ]
         for name, error in self.target_errors.items():
             out.append(f"final target error  {name}: {error * 1e3:.1f} mm")
-        for t, event in self.events:
+        for t, event in self.events[:MAX_EVENTS_SHOWN]:
             out.append(f"event  {t:7.3f} s  {event}")
+        if len(self.events) > MAX_EVENTS_SHOWN:
+            out.append(f"... and {len(self.events) - MAX_EVENTS_SHOWN} more events")
         return out
 
 
@@ -101,6 +107,8 @@ def run_scenario(
     scenario: Scenario, preset: Preset | None = None, solver: str = DEFAULT_SOLVER
 ) -> RunLog:
     preset = preset or load_preset(scenario.robot)
+    if preset.bimanual is not None:
+        return run_bimanual_scenario(scenario, preset, solver)
     retargeter = Retargeter(preset, solver=solver)
     if not retargeter.reset():
         raise RuntimeError(f"{preset.name}: {retargeter.fault}")
@@ -214,3 +222,90 @@ def _describe(event) -> str:
         what = f"offset {list(event.offset)}" if event.offset is not None else f"position {list(event.position)}"
         return f"{event.effector} target {what}"
     return f"{event.action.value} {event.contact}"
+
+
+OBJECT = "object"  # the effector name scenarios use for the object of a bimanual preset
+
+
+def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFAULT_SOLVER) -> RunLog:
+    """A bimanual preset: ``effector = "object"`` pose events move the carried object."""
+    qp = BimanualQP(preset, solver=solver)
+    if qp.fault:
+        raise RuntimeError(f"{preset.name}: {qp.fault}")
+    robot = qp.robot
+    checker = FeasibilityChecker(robot)
+    n = scenario.steps
+    hands = [h.name for h in qp.hands]
+    arrays: dict[str, np.ndarray] = {
+        "t": np.zeros(n), "q": np.zeros((n, robot.nq)), "tau": np.zeros((n, robot.nj)),
+        "solve_time": np.zeros(n), "step_time": np.zeros(n),
+        "object__pose": np.zeros((n, 7)), "object__target": np.zeros((n, 7)), "object__equilibrium_error": np.zeros(n),
+    }
+    for name in hands:
+        arrays[f"wrench__{name}"] = np.zeros((n, 6))
+        arrays[f"enabled__{name}"] = np.ones(n, dtype=bool)
+        arrays[f"target__{name}"] = np.zeros((n, 7))
+    events = list(scenario.events)
+    log_events: list[tuple[float, str]] = []
+    commanded = None
+    failed = infeasible = 0
+    worst = {"torque": 0.0, "friction": 0.0, "cop": 0.0, "margin": np.inf}
+    for k in range(n):
+        while events and events[0].t <= qp.time + 1e-9:
+            event = events.pop(0)
+            if not (isinstance(event, PoseEvent) and event.effector == OBJECT):
+                log_events.append((qp.time, f"ignored (bimanual presets take object poses): {_describe(event)}"))
+                continue
+            target = np.array(event.position) if event.position is not None else qp.object_position + np.array(event.offset)
+            rotation = rotation_from_wxyz(event.orientation_wxyz) if event.orientation_wxyz else None
+            qp.set_object_target(target, rotation)
+            commanded = target
+            log_events.append((qp.time, _describe(event)))
+        start = time.perf_counter()
+        result = qp.update(scenario.dt)
+        arrays["step_time"][k] = time.perf_counter() - start
+        arrays["solve_time"][k] = result.timings.solve
+        if not result.ok:
+            failed += 1
+            log_events.append((qp.time, result.message))
+        # Grasps move with the object: no drift check, the closure equality keeps them rigid.
+        samples = [ContactSample(hand.spec, hand.wrench.copy(), None, None) for hand in qp.hands]
+        report = checker.check(qp.q, qp.tau, samples)
+        if not report.feasible:
+            infeasible += 1
+            log_events.append((qp.time, "INFEASIBLE: " + report.summary()))
+        worst["torque"] = max(worst["torque"], report.max_torque_ratio)
+        worst["margin"] = min(worst["margin"], report.min_position_margin)
+        for c in report.contacts:
+            worst["friction"] = max(worst["friction"], c.friction_ratio)
+            worst["cop"] = max(worst["cop"], c.cop_ratio)
+        arrays["t"][k], arrays["q"][k], arrays["tau"][k] = qp.time, qp.q, qp.tau
+        arrays["object__pose"][k] = np.concatenate((qp.object_position, pin.Quaternion(qp.object_rotation).coeffs()))
+        arrays["object__target"][k] = np.concatenate((qp.target_position, pin.Quaternion(qp.target_rotation).coeffs()))
+        arrays["object__equilibrium_error"][k] = qp.equilibrium_residual
+        world_target = pin.SE3(qp.target_rotation, qp.target_position)
+        for i, name in enumerate(hands):
+            arrays[f"wrench__{name}"][k] = qp.hands[i].wrench
+            target = world_target * qp.hand_in_object[i]
+            arrays[f"target__{name}"][k] = np.concatenate((target.translation, pin.Quaternion(target.rotation).coeffs()))
+    errors = {OBJECT: float(np.linalg.norm(qp.object_position - commanded))} if commanded is not None else {}
+    step_times, solve_times = arrays["step_time"], arrays["solve_time"]
+    summary = RunSummary(
+        steps=n, failed_steps=failed, infeasible_steps=infeasible,
+        step_time_p50=float(np.median(step_times)), step_time_p99=float(np.percentile(step_times, 99)),
+        solve_time_p50=float(np.median(solve_times)), solve_time_p99=float(np.percentile(solve_times, 99)),
+        max_torque_ratio=worst["torque"], max_base_residual=float(np.max(arrays["object__equilibrium_error"])),
+        max_friction_ratio=worst["friction"], max_cop_ratio=worst["cop"], min_position_margin=float(worst["margin"]),
+        max_contact_drift=0.0, target_errors=errors, events=log_events,
+    )
+    meta = {
+        "preset": preset.name, "urdf": "composed", "root_joint": "fixed", "joint_names": robot.joint_names,
+        "object_mass": qp.object_mass,
+        "effectors": {h.name: {"frame": h.spec.frame, "contact": h.spec.contact, "mu": h.spec.friction,
+                               "cop_half_size": list(h.spec.cop_half_size), "normal_force": list(h.spec.normal_force)}
+                      for h in qp.hands},
+        "limits": {"position_lower": robot.limits.position_lower.tolist(), "position_upper": robot.limits.position_upper.tolist(),
+                   "velocity": robot.limits.velocity.tolist(), "torque": robot.limits.torque.tolist()},
+    }
+    arrays["meta"] = np.array(json.dumps(meta))
+    return RunLog(arrays, summary)

@@ -21,6 +21,7 @@ from typing import Any, Literal
 from seiko.admittance import AdmittanceParams
 from seiko.environment import Prop, PropError, parse_props
 from seiko.robot import FrameSpec, LimitSpec, Robot, resolve_uri
+from seiko.urdf_composition import UrdfPart, compose_urdf
 
 ContactKind = Literal["plane", "point"]
 
@@ -87,12 +88,21 @@ class Weights:
 
 
 @dataclass(frozen=True)
+class BimanualSpec:
+    """A fixed-base robot carrying one object with two effectors (``seiko.bimanual``)."""
+
+    left: str
+    right: str
+    object_mass: float = 0.0  # kg
+
+
+@dataclass(frozen=True)
 class Preset:
     """A robot preset. ``robot()`` builds the Pinocchio model it describes."""
 
     name: str
     description: str
-    urdf: str
+    urdf: str | None  # None when the model is composed of ``parts``
     srdf: str | None
     floating_base: bool
     posture: str | dict[str, float] | None
@@ -104,11 +114,14 @@ class Preset:
     pose_filter: dict[str, Any]
     force_filter: dict[str, Any]
     props: tuple[Prop, ...] = ()
+    parts: tuple[UrdfPart, ...] = ()
+    bimanual: BimanualSpec | None = None
     source: Path | None = None
 
     def robot(self, with_visuals: bool = False) -> Robot:
         robot = Robot(
             self.urdf,
+            urdf_xml=compose_urdf(list(self.parts), self.name) if self.parts else None,
             srdf=self.srdf,
             floating_base=self.floating_base,
             locked_joints=self.locked_joints,
@@ -172,7 +185,18 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
     name = reader.take("name", str)
     description = reader.take("description", str, "")
     model = reader.table("model")
-    urdf = model.take("urdf", str)
+    parts = tuple(
+        UrdfPart(
+            resolve_uri(p.take("urdf", str), source.parent if source else None),
+            p.take("prefix", str),
+            tuple(float(x) for x in p.take("translation", list, [0.0, 0.0, 0.0])),
+            tuple(float(x) for x in p.take("rpy", list, [0.0, 0.0, 0.0])),
+        )
+        for p in model.tables("compose")
+    )
+    urdf = model.take("urdf", str, None)
+    if (urdf is None) == (not parts):
+        raise PresetError(f"{where}: [model] needs either 'urdf' or [[model.compose]] parts")
     srdf = model.take("srdf", str, None)
     base = model.take("base", str, "floating")
     if base not in ("floating", "fixed"):
@@ -221,11 +245,16 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         props = parse_props(reader.raw("props"), where)
     except PropError as error:
         raise PresetError(str(error)) from None
+    bimanual_table = reader.table("bimanual", optional=True)
+    bimanual = BimanualSpec(**bimanual_table.dataclass_kwargs(BimanualSpec)) if bimanual_table else None
+    names = [e.name for e in effectors]
+    if bimanual is not None and not {bimanual.left, bimanual.right} <= set(names):
+        raise PresetError(f"{where}: bimanual.left/right must name effectors of {names}")
     reader.done(extra=("effector_defaults", "effectors", "pose_filter", "force_filter", "props"))
     return Preset(
         name=name,
         description=description,
-        urdf=urdf if urdf.startswith("package://") else str(resolve_uri(urdf, source.parent if source else None)),
+        urdf=urdf if (urdf is None or urdf.startswith("package://")) else str(resolve_uri(urdf, source.parent if source else None)),
         srdf=srdf if (srdf is None or srdf.startswith("package://")) else str(resolve_uri(srdf, source.parent if source else None)),
         floating_base=base == "floating",
         posture=posture,
@@ -237,6 +266,8 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         pose_filter=dict(pose_filter),
         force_filter=dict(force_filter),
         props=props,
+        parts=parts,
+        bimanual=bimanual,
         source=source,
     )
 

@@ -105,6 +105,9 @@ class JointLimits:
 class Robot:
     """A Pinocchio model, its data, and the limits SEIKO enforces.
 
+    The model comes from a URDF file (``urdf``, a path or ``package://`` URI) or a URDF document
+    (``urdf_xml``, e.g. composed from several robots by ``seiko.urdf_composition``).
+
     Attributes:
         model, data: the Pinocchio model and a data buffer for it.
         visual_model: the visual geometry (``None`` unless loaded with visuals).
@@ -116,8 +119,9 @@ class Robot:
 
     def __init__(
         self,
-        urdf: str | os.PathLike,
+        urdf: str | os.PathLike | None,
         *,
+        urdf_xml: str | None = None,
         srdf: str | os.PathLike | None = None,
         floating_base: bool = True,
         locked_joints: tuple[str, ...] = (),
@@ -126,21 +130,18 @@ class Robot:
         limit_spec: LimitSpec = LimitSpec(),
         with_visuals: bool = False,
     ) -> None:
-        self.urdf_path = resolve_uri(urdf)
+        self.urdf_path = resolve_uri(urdf) if urdf_xml is None else None
+        self.urdf_xml = urdf_xml if urdf_xml is not None else self.urdf_path.read_text()
         self.srdf_path = resolve_uri(srdf) if srdf else None
         self.floating_base = floating_base
         dirs = [str(d) for d in package_dirs()]
         root = pin.JointModelFreeFlyer() if floating_base else None
-        if with_visuals:
-            args = (str(self.urdf_path), dirs) + ((root,) if root is not None else ())
-            model, _, visual_model = pin.buildModelsFromUrdf(*args)
-        else:
-            model = (
-                pin.buildModelFromUrdf(str(self.urdf_path), root)
-                if root is not None
-                else pin.buildModelFromUrdf(str(self.urdf_path))
-            )
-            visual_model = None
+        model = pin.buildModelFromXML(self.urdf_xml, root) if root is not None else pin.buildModelFromXML(self.urdf_xml)
+        visual_model = (
+            pin.buildGeomFromUrdfString(model, self.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs)
+            if with_visuals
+            else None
+        )
         if self.srdf_path is not None:
             pin.loadReferenceConfigurations(model, str(self.srdf_path), False)
         q_full = self._posture(model, posture)

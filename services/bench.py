@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seiko.bimanual import BimanualQP
 from seiko.preset import Preset, available_presets, load_preset
 from seiko.retargeter import Retargeter
 from seiko.solvers import DEFAULT_SOLVER, SOLVERS
@@ -41,6 +42,7 @@ CONFIGS = (
     ),
     BenchConfig("g1_feet", "g1", "G1, two plane feet, both hands tracked"),
     BenchConfig("anymal_four_feet", "anymal", "ANYmal, four point feet"),
+    BenchConfig("dual_panda", "dual_panda", "two Pandas carrying a 3 kg box (bimanual)"),
 )
 
 
@@ -51,8 +53,48 @@ def _preset_with_contacts(preset: Preset, enable: tuple[str, ...]) -> Preset:
     return dataclasses.replace(preset, effectors=effectors)
 
 
+def run_bimanual(config: BenchConfig, solver: str, steps: int, warmup: int) -> dict:
+    qp = BimanualQP(load_preset(config.robot), solver=solver)
+    qp.fade_in = 0.0
+    origin = qp.object_position.copy()
+    totals, model, assembly, solve = [], [], [], []
+    failures = 0
+    for k in range(warmup + steps):
+        phase = 2 * math.pi * 0.25 * k * DT
+        qp.set_object_target(origin + 0.05 * np.array([math.cos(phase) - 1.0, math.sin(phase), 0.5 * math.sin(phase)]))
+        start = time.perf_counter()
+        result = qp.update(DT)
+        elapsed = time.perf_counter() - start
+        failures += not result.ok
+        if k >= warmup:
+            totals.append(elapsed)
+            model.append(result.timings.model)
+            assembly.append(result.timings.assembly)
+            solve.append(result.timings.solve)
+    return _row(config, solver, steps, failures, totals, model, assembly, solve, qp.robot.nj + 12)
+
+
+def _row(config, solver, steps, failures, totals, model, assembly, solve, variables) -> dict:
+    us = 1e6
+    return {
+        "description": config.description,
+        "solver": solver,
+        "steps": steps,
+        "failures": failures,
+        "median_us": float(np.median(totals) * us),
+        "p99_us": float(np.percentile(totals, 99) * us),
+        "model_us": float(np.median(model) * us),
+        "assembly_us": float(np.median(assembly) * us),
+        "solve_us": float(np.median(solve) * us),
+        "variables": int(variables),
+    }
+
+
 def run_config(config: BenchConfig, solver: str, steps: int = 3000, warmup: int = 500) -> dict:
-    preset = _preset_with_contacts(load_preset(config.robot), config.enable)
+    preset = load_preset(config.robot)
+    if preset.bimanual is not None:
+        return run_bimanual(config, solver, steps, warmup)
+    preset = _preset_with_contacts(preset, config.enable)
     retargeter = Retargeter(preset, solver=solver, fade_in=0.0)
     if not retargeter.reset():
         raise RuntimeError(f"{config.name}: {retargeter.fault}")
@@ -74,19 +116,7 @@ def run_config(config: BenchConfig, solver: str, steps: int = 3000, warmup: int 
             model.append(result.timings.model)
             assembly.append(result.timings.assembly)
             solve.append(result.timings.solve)
-    us = 1e6
-    return {
-        "description": config.description,
-        "solver": solver,
-        "steps": steps,
-        "failures": failures,
-        "median_us": float(np.median(totals) * us),
-        "p99_us": float(np.percentile(totals, 99) * us),
-        "model_us": float(np.median(model) * us),
-        "assembly_us": float(np.median(assembly) * us),
-        "solve_us": float(np.median(solve) * us),
-        "variables": int(retargeter.seiko.solution_x.shape[0]),
-    }
+    return _row(config, solver, steps, failures, totals, model, assembly, solve, retargeter.seiko.solution_x.shape[0])
 
 
 def run(robots: list[str] | None = None, solver: str = "daqp", steps: int = 3000) -> dict[str, dict]:

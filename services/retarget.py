@@ -30,7 +30,8 @@ def retarget(scenario_path: str, log_path: str | None, solver: str) -> int:
         scenario = load_scenario(path)
         preset = load_preset(scenario.robot)
         # Validate effector names against the robot before running anything.
-        parse_scenario(path.read_text(), source=path, effectors=preset.effector_names)
+        allowed = preset.effector_names + (["object"] if preset.bimanual else [])
+        parse_scenario(path.read_text(), source=path, effectors=allowed)
     except (ScenarioError, KeyError, FileNotFoundError) as error:
         print(f"seiko retarget: {error}", file=sys.stderr)
         return 2

@@ -66,3 +66,19 @@ def test_bench_prints_json_per_configuration():
     assert list(results) == ["anymal_four_feet"]
     entry = results["anymal_four_feet"]
     assert entry["median_us"] > 0 and entry["p99_us"] >= entry["median_us"] and entry["failures"] == 0
+
+
+def test_retarget_runs_a_bimanual_object_scenario(tmp_path):
+    scenario = tmp_path / "carry.toml"
+    scenario.write_text(
+        'robot = "dual_panda"\nduration = 3.0\n'
+        '[[events]]\nt = 0.2\neffector = "object"\noffset = [0.05, 0.0, 0.05]\n'
+    )
+    log = tmp_path / "carry.npz"
+    done = seiko("retarget", str(scenario), "--log", str(log))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "infeasible: 0" in done.stdout and "final target error  object" in done.stdout
+    data = np.load(log)
+    assert data["object__pose"].shape == (1500, 7) and data["wrench__left_hand"].shape == (1500, 6)
+    moved = data["object__pose"][-1, :3] - data["object__pose"][0, :3]
+    assert np.allclose(moved, [0.05, 0.0, 0.05], atol=0.01)
