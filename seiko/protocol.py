@@ -83,6 +83,10 @@ class Keys:
     def wrench_all(self) -> str:
         return f"{self.prefix}/wrench/*"
 
+    def sim_push(self, effector: str) -> str:
+        """A simulator applies this wrench on the effector while it keeps arriving (tests, demos)."""
+        return f"{self.prefix}/sim/push/{effector}"
+
     @property
     def info(self) -> str:
         return f"{self.prefix}/info"

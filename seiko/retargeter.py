@@ -29,7 +29,13 @@ from seiko.constraint_ratios import constraint_ratios
 from seiko.contact import ContactPhase
 from seiko.contact_switching import ContactSwitching
 from seiko.feasibility import ContactSample
-from seiko.filters import FilterPoseCommand, PoseFilterParams, VelCommandParams
+from seiko.filters import (
+    FilterPoseCommand,
+    PoseFilterParams,
+    VelCommandParams,
+    clamp_orientation_update_into_sphere,
+    clamp_position_update_into_sphere,
+)
 from seiko.preset import Preset, PresetError
 from seiko.robot import Robot
 from seiko.seiko_qp import SeikoQP, StepTimings
@@ -126,6 +132,9 @@ class Retargeter:
         self.commands: dict[str, PoseCommand | None] = {name: None for name in self.seiko.effectors}
         self.velocity_commands = {name: (np.zeros(3), np.zeros(3)) for name in self.seiko.effectors}
         self.external_wrenches = {name: np.zeros(6) for name in self.seiko.effectors}
+        # Absolute commands carry no velocity: what pushes (admittance) and streamed velocities
+        # add to them is kept as an offset, bounded like the filter's anchor (see update).
+        self.offsets = {name: (np.zeros(3), np.eye(3)) for name in self.seiko.effectors}
         self.admittance_enabled = True
         self.dt_ahead = dt_ahead
         self.fade_in = fade_in
@@ -162,6 +171,7 @@ class Retargeter:
             self.commands[name] = None
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
             self.external_wrenches[name] = np.zeros(6)
+            self.offsets[name] = (np.zeros(3), np.eye(3))
         for spec in self.preset.effectors:
             if spec.enabled:
                 self.switching.start_enabled(spec.name)
@@ -218,6 +228,7 @@ class Retargeter:
             reason = self.switching.request_enable(name)
             if reason is None:
                 self.commands[name] = None
+                self.offsets[name] = (np.zeros(3), np.eye(3))
         elif action is ContactAction.DISABLE:
             reason = self.switching.request_disable(name, self.time)
         else:
@@ -237,6 +248,7 @@ class Retargeter:
             if not effector.enabled:
                 position, rotation = self.seiko.effector_pose(name)
                 self.commands[name] = PoseCommand(position, rotation)
+                self.offsets[name] = (np.zeros(3), np.eye(3))
 
     def set_normal_force_velocity(self, name: str, velocity: float) -> None:
         """Push mode: change the commanded normal force at ``velocity`` N/s (next update)."""
@@ -262,8 +274,11 @@ class Retargeter:
                 v_lin, v_ang = v_lin + a_lin, v_ang + a_ang
             if command is None:
                 raw_p, raw_R, relative, clutch = center_p, center_R, True, False
+            elif command.relative:
+                raw_p, raw_R, relative, clutch = command.position, command.rotation, True, command.clutch
             else:
-                raw_p, raw_R, relative, clutch = command.position, command.rotation, command.relative, command.clutch
+                raw_p, raw_R = self._offset_absolute(name, command, v_lin, v_ang, dt, center_p, center_R)
+                relative, clutch = False, False
             if flt.params.use_raw_vr_pose != relative:
                 flt.params = _with_mode(self.pose_filter_params, relative)
             effector.target_position, effector.target_rotation = flt.update(
@@ -285,6 +300,22 @@ class Retargeter:
         self.consecutive_failures = 0
         self.fault = None
         return UpdateResult(True, None, events, step.timings, step.iterations)
+
+    def _offset_absolute(self, name, command, v_lin, v_ang, dt, center_p, center_R):
+        """An absolute target moved by the velocity commands received on top of it.
+
+        The offset integrates ``dt·v`` (and ``dt·ω``) but, like the filter's anchor, the moved
+        target may not leave the spheres around the current effector pose: pushing against a
+        feasibility boundary does not wind it up.
+        """
+        offset_p, offset_R = self.offsets[name]
+        if np.any(v_lin) or np.any(v_ang):
+            radius_p, radius_R = self.pose_filter_params.clamp_radius_lin, self.pose_filter_params.clamp_radius_ang
+            moved_p = clamp_position_update_into_sphere(center_p, radius_p, command.position + offset_p, dt * v_lin)
+            moved_R = clamp_orientation_update_into_sphere(center_R, radius_R, offset_R @ command.rotation, dt * v_ang)
+            offset_p, offset_R = moved_p - command.position, moved_R @ command.rotation.T
+            self.offsets[name] = (offset_p, offset_R)
+        return command.position + offset_p, offset_R @ command.rotation
 
     def _failed(self, fault: str, events: list[str], step=None) -> UpdateResult:
         self.consecutive_failures += 1

@@ -49,6 +49,8 @@ from seiko.protocol import (
     Reference,
     Sequencer,
     Status,
+    Wrench,
+    WrenchFrame,
     encode_info,
     peek_header,
 )
@@ -86,6 +88,8 @@ class RobotConfig:
     dt_ahead: float = 0.006  # s
     summary_path: str | None = None
     plain_ik: bool = False  # UNSAFE baseline: no feasibility constraints and no check
+    admittance: bool = True  # measured wrenches on free effectors move them (seiko.admittance)
+    wrench_timeout: float = 0.1  # s after which a measured wrench no longer acts
 
 
 class Lease:
@@ -174,6 +178,8 @@ class RobotService:
         self._effector_sub = s.declare_subscriber(k.cmd_effectors, zenoh.handlers.RingChannel(64))
         self._contact_sub = s.declare_subscriber(k.cmd_contacts, zenoh.handlers.FifoChannel(1024))
         self._joints_sub = s.declare_subscriber(k.joints_state, zenoh.handlers.RingChannel(1))
+        self._wrench_sub = s.declare_subscriber(k.wrench_all, zenoh.handlers.RingChannel(64))
+        self._wrenches: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
         self._reference_pub = zsession.declare_publisher(s, k.reference, "reference")
         self._status_pub = zsession.declare_publisher(s, k.status, "status")
         self._info_queryable = s.declare_queryable(k.info, self._on_info)
@@ -319,6 +325,7 @@ class RobotService:
             self.apply_poses(fresh)
         if not self.frozen and self.last_command is not None and now - self.last_command_time < self.config.velocity_timeout:
             self.apply_rates(self.last_command)
+        self.poll_wrenches(now)
 
         start = time.perf_counter()
         result = self.retargeter.update(dt)
@@ -461,6 +468,30 @@ class RobotService:
             else:
                 self.events.append(f"{action.value} {command.effector} requested by {header.sender}")
 
+    def poll_wrenches(self, now: float) -> None:
+        """Measured external wrenches (sensors, simulation) feed the admittance of free effectors."""
+        while (sample := self._wrench_sub.try_recv()) is not None:
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            if name not in self.effector_names:
+                self.reject(f"wrench for unknown effector {name!r}")
+                continue
+            try:
+                message = Wrench.decode(sample.payload.to_bytes())
+            except ProtocolError as error:
+                self.reject(f"invalid wrench/{name}: {error}")
+                continue
+            wrench = message.wrench
+            if message.frame is WrenchFrame.LOCAL:
+                _, rotation = self.retargeter.effector_pose(name)
+                wrench = np.concatenate((rotation @ wrench[:3], rotation @ wrench[3:]))
+            self._wrenches[name] = (wrench, now)
+        if not self.config.admittance:
+            return
+        for name, (wrench, arrival) in self._wrenches.items():
+            # Pushes act even while the operator's targets are frozen: the robot stays compliant.
+            fresh = now - arrival < self.config.wrench_timeout
+            self.retargeter.set_external_wrench(name, wrench if fresh else None)
+
     def apply_poses(self, message: EffectorCommands) -> None:
         for command in message.commands:
             if command.mode is PoseMode.NONE:
@@ -544,7 +575,7 @@ class RobotService:
 
     def close(self) -> None:
         for entity in (
-            self._effector_sub, self._contact_sub, self._joints_sub, self._reference_pub, self._status_pub,
+            self._effector_sub, self._contact_sub, self._joints_sub, self._wrench_sub, self._reference_pub, self._status_pub,
             self._info_queryable, self._control_queryable, self._liveliness_sub, self._token,
         ):
             try:
@@ -563,6 +594,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
     parser.add_argument("--plain-ik", action="store_true",
                         help="UNSAFE comparison baseline: drop every feasibility constraint and check")
+    parser.add_argument("--no-admittance", action="store_true", help="ignore measured wrenches on free effectors")
     zsession.add_arguments(parser, robot_side=True)
 
 
@@ -570,7 +602,7 @@ def main(args: argparse.Namespace) -> int:
     config = RobotConfig(
         preset=args.preset, robot_id=args.robot_id, rate=args.rate, init_timeout=args.init_timeout,
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
-        solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik,
+        solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -68,3 +68,22 @@ def test_a_scenario_push_event_is_applied_for_its_duration(talos_preset):
     assert y[t.searchsorted(4.0)] - y[t.searchsorted(2.0)] == pytest.approx(-0.09, abs=0.03)
     assert abs(y[-1] - y[t.searchsorted(4.3)]) < 0.01
     assert run.summary.infeasible_steps == 0
+
+
+def test_a_push_adds_to_an_absolute_operator_command(talos, step_checked):
+    step_checked(talos, 2.0)
+    start, rotation = talos.effector_pose("right_hand")
+    pushed = []
+
+    def command_and_push(r):
+        r.set_pose_target("right_hand", start, rotation)  # the operator holds the hand here
+        r.set_external_wrench("right_hand", [0.0, 0.0, 30.0, 0.0, 0.0, 0.0])
+        pushed.append(r.effector_pose("right_hand")[0][2] - start[2])
+
+    step_checked(talos, 2.0, on_step=command_and_push)
+    # 0.003 x 20 N = 6 cm/s upward although the operator streams the same absolute target.
+    assert pushed[-1] == pytest.approx(0.06 * 2.0, rel=0.3)
+    talos.set_external_wrench("right_hand", None)
+    step_checked(talos, 2.0, on_step=lambda r: r.set_pose_target("right_hand", start, rotation))
+    # The displacement stays: the push moved the reference, the operator's command rides on it.
+    assert talos.effector_pose("right_hand")[0][2] - start[2] > 0.08

@@ -209,3 +209,27 @@ def test_restarting_the_robot_service_lets_the_operator_recover(stack, tmp_path)
     stack.robot(name="robot-2")
     assert stack.wait_until(lambda: (s := client.latest_status()) is not None and s.lease_holder == "op-restart", 30.0)
     assert stack.wait_until(lambda: client.latest_status().state == "running", 5.0)
+
+
+def test_a_measured_wrench_on_a_free_hand_moves_it_by_admittance(stack):
+    from seiko.protocol import Sequencer, Wrench, WrenchFrame
+
+    stack.robot()
+    client = stack.client("sensor")
+    status = stack.wait_ready(client)
+    start = status.effector("right_hand").position
+    sensor = Sequencer("ft-sensor")
+    key = stack.keys.wrench("right_hand")
+    # No operator at all: admittance works on its own (a person guiding the robot).
+    end = time.monotonic() + 3.0
+    while time.monotonic() < end:
+        client.session.put(key, Wrench(sensor.header(Kind.WRENCH), WrenchFrame.WORLD, np.array([0.0, 0.0, 30.0, 0, 0, 0])).encode())
+        time.sleep(0.01)
+    risen = client.latest_status().effector("right_hand").position[2] - start[2]
+    assert risen > 0.03  # 0.003 (m/s)/N x 20 N for ~2 s after the fade-in
+    client.session.put(stack.keys.wrench("tail"), Wrench(sensor.header(Kind.WRENCH), WrenchFrame.WORLD, np.zeros(6)).encode())
+    assert any("wrench for unknown effector 'tail'" in r for r in rejections(client, 0.3))
+    time.sleep(1.0)  # the push stopped: so does the hand
+    settled = client.latest_status().effector("right_hand").position[2]
+    time.sleep(1.0)
+    assert abs(client.latest_status().effector("right_hand").position[2] - settled) < 2e-3
