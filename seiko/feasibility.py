@@ -17,17 +17,16 @@ The robot service calls ``check`` before publishing every reference.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from seiko.contact import plane_stability_matrix, point_stability_matrix
+from seiko.equilibrium import ExternalForces
 from seiko.preset import EffectorSpec
 from seiko.robot import Robot
-
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
 
 @dataclass(frozen=True)
 class Tolerances:
@@ -91,49 +90,50 @@ class FeasibilityChecker:
         self.data = robot.model.createData()
         self.tolerances = tolerances
         self._matrices: dict[str, np.ndarray] = {}
+        self._frame_ids: dict[str, int] = {}
+        self._fext = ExternalForces(self.model)
 
     def check(self, q: np.ndarray, tau: np.ndarray, contacts: list[ContactSample]) -> FeasibilityReport:
         robot, model, data, tol = self.robot, self.model, self.data, self.tolerances
         violations: list[str] = []
-        if q.shape != (robot.nq,) or tau.shape != (robot.nj,) or not (
-            np.all(np.isfinite(q)) and np.all(np.isfinite(tau))
-        ):
+        if q.shape != (robot.nq,) or tau.shape != (robot.nj,) or not (np.isfinite(q).all() and np.isfinite(tau).all()):
             return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed q or tau"])
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        residual = pin.computeGeneralizedGravity(model, data, q).copy()
+        pin.framesForwardKinematics(model, data, q)
         margins: list[ContactMargins] = []
+        self._fext.clear()
         for contact in contacts:
             spec = contact.spec
-            frame = robot.frame_id(spec.frame)
+            frame = self._frame_ids.get(spec.frame)
+            if frame is None:
+                frame = self._frame_ids[spec.frame] = robot.frame_id(spec.frame)
             placement = data.oMf[frame]
-            J = pin.getFrameJacobian(model, data, frame, LWA)
             wrench = np.asarray(contact.wrench, dtype=float)
             if spec.is_plane:
-                R = placement.rotation
-                residual -= J[:3].T @ (R @ wrench[:3]) + J[3:].T @ (R @ wrench[3:])
+                self._fext.add_local(frame, wrench)
                 local = wrench
             else:
-                residual -= J[:3].T @ wrench
+                self._fext.add_local(frame, placement.rotation.T @ wrench)
                 local = contact.rotation.T @ wrench
             margins.append(self._contact_margins(contact, local, placement, violations))
+        # r = G(q) − Σ Jᵀλ over all nv rows, by one recursive pass (RNEA with v = a = 0).
+        residual = pin.computeStaticTorque(model, data, q, self._fext.fext)
         nb = robot.nv_base
-        base = float(np.max(np.abs(residual[:nb]))) if nb else 0.0
-        consistency = float(np.max(np.abs(residual[nb:] - tau))) if robot.nj else 0.0
+        base = float(abs(residual[:nb]).max()) if nb else 0.0
+        consistency = float(abs(residual[nb:] - tau).max()) if robot.nj else 0.0
         if base > tol.base_residual:
             violations.append(f"base equilibrium residual {base:.3g} > {tol.base_residual}")
         if consistency > tol.torque_consistency:
             violations.append(f"torques inconsistent with equilibrium by {consistency:.3g} Nm")
         limits = robot.limits
         ratios = np.abs(tau) / limits.torque
-        worst = int(np.argmax(ratios)) if robot.nj else 0
+        worst = int(ratios.argmax()) if robot.nj else 0
         max_ratio = float(ratios[worst]) if robot.nj else 0.0
         if max_ratio > 1.0 + tol.limit:
             violations.append(f"torque {robot.joint_names[worst]} at {max_ratio:.4f} of its limit")
         joints = q[robot.nq_base :]
         slack = tol.limit * (limits.position_upper - limits.position_lower)
         margin = np.minimum(joints - limits.position_lower, limits.position_upper - joints)
-        worst = int(np.argmin(margin + slack)) if robot.nj else 0
+        worst = int((margin + slack).argmin()) if robot.nj else 0
         min_margin = float(margin[worst]) if robot.nj else 0.0
         if robot.nj and margin[worst] + slack[worst] < 0.0:
             violations.append(f"joint {robot.joint_names[worst]} outside its limits by {-min_margin:.3g} rad")
@@ -162,7 +162,7 @@ class FeasibilityChecker:
             self._matrices[spec.name] = matrix
         # Row 0 is the normal force; the others are ">= 0" rows. Pulling is fz < 0.
         rows = matrix[1:] @ local
-        cone_violation = float(max(-fn, float(np.max(-rows))))
+        cone_violation = max(-fn, -float(rows.min()))
         f_max = contact.normal_force_max if contact.normal_force_max is not None else spec.normal_force[1]
         if cone_violation > tol.cone:
             violations.append(f"{spec.name}: contact wrench outside its stability cone by {cone_violation:.3g}")
@@ -176,9 +176,11 @@ class FeasibilityChecker:
             cop_ratio = max(abs(local[4]) / (half_x * fn), abs(local[3]) / (half_y * fn))
         position_drift = orientation_drift = 0.0
         if contact.target_position is not None:
-            position_drift = float(np.linalg.norm(placement.translation - contact.target_position))
+            offset = placement.translation - contact.target_position
+            position_drift = math.sqrt(offset @ offset)
         if contact.target_rotation is not None and spec.is_plane:
-            orientation_drift = float(np.linalg.norm(pin.log3(contact.target_rotation @ placement.rotation.T)))
+            turn = pin.log3(contact.target_rotation @ placement.rotation.T)
+            orientation_drift = math.sqrt(turn @ turn)
         if position_drift > tol.position_drift:
             violations.append(f"{spec.name}: contact moved {position_drift * 1e3:.2f} mm")
         if orientation_drift > tol.orientation_drift:
