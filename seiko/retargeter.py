@@ -136,6 +136,7 @@ class Retargeter:
         # add to them is kept as an offset, bounded like the filter's anchor (see update).
         self.offsets = {name: (np.zeros(3), np.eye(3)) for name in self.seiko.effectors}
         self.admittance_enabled = True
+        self._held: set[str] = set()  # contacts whose filter is held at the contact pose
         self.dt_ahead = dt_ahead
         self.fade_in = fade_in
         self.time = 0.0
@@ -172,6 +173,7 @@ class Retargeter:
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
             self.external_wrenches[name] = np.zeros(6)
             self.offsets[name] = (np.zeros(3), np.eye(3))
+        self._held.clear()
         for spec in self.preset.effectors:
             if spec.enabled:
                 self.switching.start_enabled(spec.name)
@@ -264,8 +266,13 @@ class Retargeter:
         for name, effector in seiko.effectors.items():
             flt = self.filters[name]
             if effector.enabled:
-                flt.reset(effector.target_position, effector.target_rotation)
+                # Held at the contact pose, so that tracking restarts from there on release.
+                # The pose is fixed while the contact lasts: resetting once is enough.
+                if name not in self._held:
+                    flt.reset(effector.target_position, effector.target_rotation)
+                    self._held.add(name)
                 continue
+            self._held.discard(name)
             center_p, center_R = seiko.effector_pose(name)
             command = self.commands[name]
             v_lin, v_ang = self.velocity_commands[name]

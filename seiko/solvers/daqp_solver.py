@@ -18,10 +18,6 @@ _SENSE_INEQUALITY = 0
 _SENSE_EQUALITY = 5
 
 
-def _finite(values: np.ndarray) -> np.ndarray:
-    return np.clip(values, -_INF, _INF)
-
-
 class DaqpSolver:
     name = "daqp"
 
@@ -36,15 +32,23 @@ class DaqpSolver:
         self._dims = None
 
     def solve(self, problem: QPProblem) -> QPSolution:
-        problem.check_shapes()
         n, m_eq, m_in = problem.n, problem.b.shape[0], problem.g_lower.shape[0]
-        rows = np.vstack((problem.A, problem.G)) if m_eq else problem.G
-        upper = _finite(np.concatenate((problem.x_upper, problem.b, problem.g_upper)))
-        lower = _finite(np.concatenate((problem.x_lower, problem.b, problem.g_lower)))
+        dims = (n, m_eq, m_in)
+        if dims != self._dims:
+            problem.check_shapes()
+            # Stacked buffers, reused while the structure is unchanged (no per-step allocation).
+            self._rows = np.empty((m_eq + m_in, n))
+            self._upper = np.empty(n + m_eq + m_in)
+            self._lower = np.empty(n + m_eq + m_in)
+        rows, upper, lower = self._rows, self._upper, self._lower
+        rows[:m_eq] = problem.A
+        rows[m_eq:] = problem.G
+        upper[:n], upper[n : n + m_eq], upper[n + m_eq :] = problem.x_upper, problem.b, problem.g_upper
+        lower[:n], lower[n : n + m_eq], lower[n + m_eq :] = problem.x_lower, problem.b, problem.g_lower
+        np.clip(upper, -_INF, _INF, out=upper)
+        np.clip(lower, -_INF, _INF, out=lower)
         H = np.ascontiguousarray(problem.P)
         f = np.ascontiguousarray(problem.c)
-        rows = np.ascontiguousarray(rows)
-        dims = (n, m_eq, m_in)
         if self._model is None or dims != self._dims:
             self._model = daqp.Model()
             self._sense = np.concatenate(
@@ -68,7 +72,7 @@ class DaqpSolver:
             # A failed solve leaves a useless working set: start the next one cold.
             self.reset()
         x = np.asarray(x)
-        if status is QPStatus.SOLVED and not np.all(np.isfinite(x)):
+        if status is QPStatus.SOLVED and not np.isfinite(x).all():
             status = QPStatus.NUMERICS
         lam = np.asarray(info["lam"])
         return QPSolution(
