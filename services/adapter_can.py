@@ -39,6 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--watchdog", type=float, default=0.1, help="s without a reference before holding")
     parser.add_argument("--name", default="can", help="adapter identity (default: can)")
     parser.add_argument("--enable-timeout", type=float, default=5.0, help="s to wait for every drive to enable")
+    parser.add_argument("--driver-rate", type=float, help="CAN exchange rate, Hz (default: the map's)")
+    parser.add_argument("--reply-timeout", type=float, help="s without a reply before a joint faults (default: the map's)")
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
     zsession.add_arguments(parser, robot_side=False)
 
@@ -52,6 +54,10 @@ def run_can(args: argparse.Namespace) -> int:
         if args.interface == "zenoh":
             options = {k: v for k, v in (("connect", args.bus_connect), ("listen", args.bus_listen)) if v}
         joint_map = joint_map.with_buses(args.interface, args.channel_prefix, **options)
+    if args.driver_rate:
+        joint_map = joint_map.with_driver(rate_hz=args.driver_rate)
+    if args.reply_timeout:
+        joint_map = joint_map.with_driver(reply_timeout=args.reply_timeout)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())

@@ -1,4 +1,7 @@
-"""``seiko adapter sim|can``: run an adapter process for a robot preset."""
+"""``seiko adapter sim|can``: run an adapter process for a robot preset.
+
+``sim`` drives a simulated robot; ``can`` drives CAN joint drives (``services.adapter_can``).
+"""
 
 from __future__ import annotations
 
@@ -11,15 +14,25 @@ import threading
 from adapters.adapter import AdapterConfig, AdapterNode
 from seiko.preset import load_preset
 from seiko.protocol import Keys
+from services import adapter_can
 from services import session as zsession
 
 log = logging.getLogger("seiko.adapter")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("kind", choices=["sim"], help="sim: a simulated robot")
+    kinds = parser.add_subparsers(dest="kind", required=True)
+    sim = kinds.add_parser("sim", help="a simulated robot")
+    add_sim_arguments(sim)
+    can = kinds.add_parser("can", help="CAN joint drives (any python-can interface)", description=adapter_can.__doc__.strip().split("\n\n")[0])
+    adapter_can.add_arguments(can)
+
+
+def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default="talos", help="robot preset (default: talos)")
-    parser.add_argument("--backend", default="kinematic", choices=["kinematic"], help="simulation backend")
+    parser.add_argument("--backend", default="kinematic", choices=["kinematic", "mujoco"],
+                        help="simulation backend: kinematic (ideal tracking) or mujoco (physics)")
+    parser.add_argument("--scenario", metavar="FILE", help="mujoco: add this scenario's props (walls, tables)")
     parser.add_argument("--rate", type=float, default=1000.0, help="loop rate, Hz (default: 1000)")
     parser.add_argument("--watchdog", type=float, default=0.1, help="s without a reference before holding")
     parser.add_argument("--name", default="sim", help="adapter identity (default: sim)")
@@ -28,11 +41,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.kind == "can":
+        return adapter_can.run_can(args)
     preset = load_preset(args.preset)
     robot = preset.robot()
-    from adapters.sim.kinematic import KinematicBackend
+    if args.backend == "mujoco":
+        from adapters.sim.mujoco_backend import standing_backend
+        from seiko.scenario import load_scenario
 
-    backend = KinematicBackend(robot.q_default[robot.nq_base :])
+        backend = standing_backend(preset, load_scenario(args.scenario).props if args.scenario else ())
+    else:
+        from adapters.sim.kinematic import KinematicBackend
+
+        backend = KinematicBackend(robot.q_default[robot.nq_base :])
     model = robot.model
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -52,6 +73,8 @@ def main(args: argparse.Namespace) -> int:
     finally:
         node.close()
         zsession.close_session(session)
+    if args.backend == "mujoco":
+        summary["sim"] = backend.summary()
     log.info("adapter stopped: %s", json.dumps(summary))
     if args.summary:
         with open(args.summary, "w") as handle:

@@ -8,20 +8,25 @@ velocity feed-forward and its static torques as torque feed-forward, with the ma
 Safety is layered: the driver clamps and slews every set-point and has its own watchdog (no
 fresh command for ``command_timeout`` → damping, kp = 0 and kd > 0, then disable), which is the
 one that acts on the hardware. ``hold()`` (the node's reference watchdog) therefore simply stops
-commanding and lets the driver go to damping.
+commanding and lets the driver go to damping. When references flow again after the watchdog
+disabled the drives, they are re-enabled: the driver starts every joint from its measured
+position, so resuming is bumpless.
 """
 
 from __future__ import annotations
 
 import logging
+import time
 
 import numpy as np
 
 from adapters.adapter import Measurement
-from adapters.can.driver import CanJointDriver
+from adapters.can.driver import CanJointDriver, DriverMode
 from seiko.protocol import Reference
 
 log = logging.getLogger(__name__)
+
+ENABLE_RETRY = 0.5  # s between enable requests while the drives stay disabled
 
 
 class CanBackend:
@@ -37,8 +42,14 @@ class CanBackend:
         self._to_robot = np.array([list(driver.joint_names).index(n) for n in joint_names])
         self.driver = driver
         self.nv_base = nv_base
+        self._enable_requested = -np.inf
 
     def command(self, positions: np.ndarray, torques: np.ndarray, reference: Reference) -> None:
+        now = time.monotonic()
+        if self.driver.mode is DriverMode.DISABLED and now - self._enable_requested > ENABLE_RETRY:
+            log.info("references flowing and the drives are disabled: enabling")
+            self._enable_requested = now
+            self.driver.enable(timeout=0.0)
         velocities = reference.v[self.nv_base :]
         self.driver.command(
             positions[self._to_map], velocities=velocities[self._to_map], torques=torques[self._to_map]

@@ -371,6 +371,11 @@ class CanJointDriver:
                 stamps=np.array([j.stamp for j in self._joints]),
             )
 
+    @property
+    def mode(self) -> DriverMode:
+        """The driver's mode (cheap: for per-tick checks)."""
+        return self._mode
+
     def status(self) -> DriverStatus:
         """Modes, faults, bus health and loop timing."""
         now = time.monotonic()

@@ -119,6 +119,8 @@ class Stack:
                 assert process.alive(), f"{process.args[0]} exited:\n{process.log()}"
         raise AssertionError("the robot service did not come up:\n" + self.processes[0].log())
 
+    Process = Process
+
     def recorder(self) -> ReferenceRecorder:
         return ReferenceRecorder(self.session(), self.keys)
 

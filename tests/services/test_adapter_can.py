@@ -1,0 +1,97 @@
+"""``seiko adapter can``: the robot service driving emulated CAN motors in another process."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seiko.protocol import EffectorCommand, JointState, PoseMode, Reference
+
+pytestmark = pytest.mark.integration
+MAP = Path(__file__).resolve().parents[2] / "deploy" / "can" / "quadruped_go2_mit.toml"
+
+
+def test_references_drive_emulated_motors_over_a_zenoh_can_gateway(stack, tmp_path):
+    gateway = f"tcp/127.0.0.1:{stack_free_port()}"
+    log = open(tmp_path / "emulator.log", "w")
+    emulator = subprocess.Popen(
+        [sys.executable, "-m", "adapters.can.emulator", "--map", str(MAP), "--interface", "zenoh",
+         "--listen", gateway, "--posture", "go2"],
+        stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+    )
+    try:
+        _run(stack, tmp_path, gateway)
+    finally:
+        emulator.terminate()
+        emulator.wait(10)
+        log.close()
+
+
+def stack_free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _run(stack, tmp_path, gateway) -> None:
+    adapter = stack.Process(
+        ["adapter", "can", "--preset", "go2", "--map", str(MAP), "--interface", "zenoh", "--bus-connect", gateway,
+         # A loaded 2-core test machine delays cross-process frames: be lenient on reply time.
+         "--driver-rate", "500", "--reply-timeout", "0.2", "--connect", stack.endpoint, "--summary", str(tmp_path / "can.json")],
+        tmp_path / "can.log",
+    )
+    stack.processes.append(adapter)
+    time.sleep(1.0)  # the drives enable and report their positions
+    robot = stack.Process(
+        ["robot", "--preset", "go2", "--listen", stack.endpoint, "--init-timeout", "10"], tmp_path / "robot.log"
+    )
+    stack.processes.insert(0, robot)
+    client = stack.client("alice")
+    stack.wait_ready(client)
+    assert "initialized from measured joint state" in robot.log(), robot.log()
+    states: list[JointState] = []
+    references: list[Reference] = []
+    session = client.session
+    # Keep the subscribers: dropping one undeclares it.
+    subscribers = [
+        session.declare_subscriber(stack.keys.joints_state, lambda s: states.append(JointState.decode(s.payload.to_bytes()))),
+        session.declare_subscriber(stack.keys.reference, lambda s: references.append(Reference.decode(s.payload.to_bytes()))),
+    ]
+    assert client.acquire(timeout=5.0)
+    client.send_contact("lf_foot", "disable")
+    foot = None
+    end = time.monotonic() + 9.0
+    while time.monotonic() < end:
+        status = client.latest_status()
+        if foot is None and status and status.effector("lf_foot").phase == 0:
+            foot = status.effector("lf_foot")
+        commands = []
+        if foot is not None:
+            commands = [EffectorCommand("lf_foot", PoseMode.ABSOLUTE, False, foot.position + [0, 0, 0.05], foot.orientation)]
+        client.send_effectors(commands)
+        time.sleep(0.01)
+    assert foot is not None, "the front-left foot was never released"
+    lifted = client.latest_status().effector("lf_foot").position[2] - foot.position[2]
+    assert lifted > 0.04
+    # The motors followed, and the feed-forward torques arrived: the emulated actuators are
+    # gravity-free loads, so PD + feed-forward settles at q_ref + τ_ff / kp (kp = 30 Nm/rad in the
+    # map). Positions, torques and gains all went through the codec and the transmissions.
+    last = references[-1]
+    expected = last.joint_positions_ahead + last.tau / 30.0
+    assert np.max(np.abs(last.tau)) > 3.0  # the feed-forward is not negligible
+    assert np.max(np.abs(states[-1].positions - expected)) < 0.03
+    moved = np.abs(references[-1].joint_positions_ahead - references[0].joint_positions_ahead)
+    assert moved[:3].max() > 0.03  # the FL leg really moved (a 5 cm lift)
+    del subscribers
+    # Watchdog: without references the drives go to damping, then disable.
+    stack.processes[0].stop()
+    time.sleep(2.0)
+    text = adapter.log()
+    assert "damping" in text and "disabled" in text, text[-2000:]
