@@ -7,7 +7,8 @@ gone") and contact requests as they happen, and reports what the robot rejects.
 Input sources (``--input``):
 
 - ``scenario:FILE`` — a ``seiko retarget`` scenario played in real time;
-- ``keyboard`` — a terminal UI (``services.keyboard``).
+- ``keyboard`` — a terminal UI (``services.keyboard``);
+- ``gamepad`` — a game controller through pygame/SDL (``services.gamepad``).
 """
 
 from __future__ import annotations
@@ -267,7 +268,7 @@ def run(client: OperatorClient, source: InputSource, rate: float, stop: threadin
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--input", default="keyboard", help="scenario:FILE | keyboard (default: keyboard)")
+    parser.add_argument("--input", default="keyboard", help="scenario:FILE | keyboard | gamepad (default: keyboard)")
     parser.add_argument("--rate", type=float, default=100.0, help="command rate, Hz (default: 100)")
     parser.add_argument("--name", default=None, help="operator identity (default: operator-<pid>)")
     parser.add_argument("--exit-at-end", action="store_true", help="stop when a scenario ends")
@@ -291,7 +292,11 @@ def main(args: argparse.Namespace) -> int:
             from services.keyboard import run_keyboard
 
             return run_keyboard(client, args.rate, stop)
-        raise SystemExit(f"unknown input {args.input!r}: use scenario:FILE or keyboard")
+        if args.input == "gamepad":
+            from services.gamepad import run_gamepad
+
+            return run_gamepad(client, args.rate, stop)
+        raise SystemExit(f"unknown input {args.input!r}: use scenario:FILE, keyboard or gamepad")
     finally:
         client.close()
         zsession.close_session(session)
