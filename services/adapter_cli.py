@@ -10,6 +10,7 @@ import json
 import logging
 import signal
 import threading
+import time
 
 from adapters.adapter import AdapterConfig, AdapterNode
 from seiko.preset import load_preset
@@ -33,6 +34,8 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", default="kinematic", choices=["kinematic", "mujoco"],
                         help="simulation backend: kinematic (ideal tracking) or mujoco (physics)")
     parser.add_argument("--scenario", metavar="FILE", help="mujoco: add this scenario's props (walls, tables)")
+    parser.add_argument("--stop-on-fall", type=float, metavar="S",
+                        help="mujoco: exit S seconds (simulated) after the robot falls")
     parser.add_argument("--rate", type=float, default=1000.0, help="loop rate, Hz (default: 1000)")
     parser.add_argument("--watchdog", type=float, default=0.1, help="s without a reference before holding")
     parser.add_argument("--name", default="sim", help="adapter identity (default: sim)")
@@ -49,7 +52,8 @@ def main(args: argparse.Namespace) -> int:
         from adapters.sim.mujoco_backend import standing_backend
         from seiko.scenario import load_scenario
 
-        backend = standing_backend(preset, load_scenario(args.scenario).props if args.scenario else ())
+        props = load_scenario(args.scenario).props if args.scenario else ()
+        backend = standing_backend(preset, props, clock=time.perf_counter)
     else:
         from adapters.sim.kinematic import KinematicBackend
 
@@ -58,6 +62,8 @@ def main(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    if args.backend == "mujoco" and args.stop_on_fall is not None:
+        threading.Thread(target=_stop_after_fall, args=(backend, args.stop_on_fall, stop), daemon=True).start()
     session = zsession.open_session(args)
     node = AdapterNode(
         session,
@@ -80,3 +86,12 @@ def main(args: argparse.Namespace) -> int:
         with open(args.summary, "w") as handle:
             json.dump(summary, handle, indent=2)
     return 0
+
+
+def _stop_after_fall(backend, delay: float, stop: threading.Event) -> None:
+    """Set ``stop`` once the simulated robot has been down for ``delay`` s: nothing more to see."""
+    while not stop.wait(0.05):
+        fall_time = backend.monitor.fall_time
+        if fall_time is not None and backend.time >= fall_time + delay:
+            log.warning("the robot fell at %.2f s (simulated): stopping", fall_time)
+            stop.set()

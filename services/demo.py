@@ -17,6 +17,7 @@ import time
 from importlib import resources
 from pathlib import Path
 
+from adapters.sim.balance import balance_rows
 from seiko.scenario import load_scenario
 from services.launch import free_port, spawn, stop, tail
 
@@ -25,7 +26,8 @@ DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", help=f"scenario file (default: the shipped {DEFAULT_SCENARIO})")
-    parser.add_argument("--backend", default="kinematic", choices=["kinematic"], help="simulated robot")
+    parser.add_argument("--backend", default="mujoco", choices=["mujoco", "kinematic"],
+                        help="simulated robot: mujoco (physics, default) or kinematic (ideal tracking)")
     parser.add_argument("--port", type=int, default=0, help="robot service port on 127.0.0.1 (default: a free one)")
 
 
@@ -40,7 +42,9 @@ def main(args: argparse.Namespace) -> int:
           f"robot service on {endpoint}, logs in {workdir}")
     robot = spawn(["robot", "--preset", scenario.robot, "--listen", endpoint, "--summary", str(workdir / "robot.json")],
                    workdir / "robot.log")
-    adapter = spawn(["adapter", "sim", "--preset", scenario.robot, "--backend", args.backend, *net,
+    # Physics: the scenario's props; one tick per reference (500 Hz), the physics substeps at 2 kHz.
+    props = ["--scenario", str(scenario_path), "--rate", "500"] if args.backend == "mujoco" else []
+    adapter = spawn(["adapter", "sim", "--preset", scenario.robot, "--backend", args.backend, *props, *net,
                       "--summary", str(workdir / "adapter.json")], workdir / "adapter.log")
     processes = [robot, adapter]
     try:
@@ -75,6 +79,7 @@ def main(args: argparse.Namespace) -> int:
     rejected = operator_log.count("robot rejected")
     print(f"  operator rejections logged        {rejected}")
     ok = robot_summary["faults"] == 0 and robot_summary["infeasible"] == 0 and all(c == 0 for c in codes)
+    ok = ok and not adapter_summary.get("sim", {}).get("balance", {}).get("fell", False)
     return 0 if ok else 1
 
 
@@ -94,6 +99,9 @@ def format_summary(robot: dict, adapter: dict) -> str:
         ("faults", f"{robot['faults']}"),
         ("adapter watchdog trips", f"{adapter['watchdog_trips']}"),
     ]
+    if "sim" in adapter:
+        rows += balance_rows(adapter["sim"]["balance"])
+        rows.append(("physics: CPU cost", f"{adapter['sim']['cpu_per_sim_second']:.2f} s per simulated s"))
     width = max(len(name) for name, _ in rows)
     return "\n".join(["summary"] + [f"  {name:<{width}}   {value}" for name, value in rows])
 

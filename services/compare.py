@@ -1,0 +1,103 @@
+"""``seiko compare``: the same scripted commands through SEIKO and through plain IK, in physics.
+
+Runs a scenario twice through real processes on loopback — the robot service, the MuJoCo
+simulated robot (with the scenario's props) and the scripted operator — once with SEIKO as
+usual, once with ``seiko robot --plain-ik`` (every feasibility constraint and the check off),
+and prints what the physics measured in both runs side by side: base height and tilt errors
+against the reference, the slip of every contact, and whether the robot fell. A run stops a
+second after its robot falls.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from importlib import resources
+from pathlib import Path
+
+from seiko.scenario import load_scenario
+from services.launch import free_port, spawn, stop, tail
+
+DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
+ADAPTER_RATE = "500"  # Hz: one tick per reference; the physics substeps at 2 kHz
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--scenario", help=f"scenario file (default: the shipped {DEFAULT_SCENARIO})")
+
+
+def main(args: argparse.Namespace) -> int:
+    scenario_path = Path(args.scenario) if args.scenario else Path(str(resources.files("seiko") / "scenarios" / DEFAULT_SCENARIO))
+    scenario = load_scenario(scenario_path)
+    workdir = Path(tempfile.mkdtemp(prefix="seiko-compare-"))
+    print(f"seiko compare: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), logs in {workdir}")
+    runs = {}
+    for label, robot_args in (("SEIKO", []), ("plain IK", ["--plain-ik"])):
+        print(f"  running {label} ...", flush=True)
+        runs[label] = run_physics(scenario_path, scenario.robot, scenario.duration, robot_args, workdir / label.replace(" ", "_"))
+        if runs[label] is None:
+            return 1
+    print(format_comparison(runs))
+    seiko = runs["SEIKO"]
+    return 0 if not seiko["fell"] and not seiko["slipped"] else 1
+
+
+def run_physics(scenario_path: Path, preset: str, duration: float, robot_args: list[str], workdir: Path) -> dict | None:
+    """One run of the stack on the MuJoCo backend; the simulation's balance summary, or None."""
+    workdir.mkdir(parents=True)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    net = ["--connect", endpoint]
+    adapter = spawn(["adapter", "sim", "--preset", preset, "--backend", "mujoco", "--scenario", str(scenario_path),
+                     "--rate", ADAPTER_RATE, "--stop-on-fall", "1.0", *net, "--summary", str(workdir / "adapter.json")],
+                    workdir / "adapter.log")
+    robot = spawn(["robot", "--preset", preset, "--listen", endpoint, *robot_args], workdir / "robot.log")
+    processes = [adapter, robot]
+    try:
+        time.sleep(1.5)  # the robot initializes from the adapter's first joint state
+        operator = spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "compare-operator", *net],
+                         workdir / "operator.log")
+        processes.append(operator)
+        deadline = time.monotonic() + duration + 30
+        while operator.poll() is None and adapter.poll() is None and robot.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+    finally:
+        for process in reversed(processes):
+            stop(process)
+    try:
+        return json.loads((workdir / "adapter.json").read_text())["sim"]["balance"]
+    except (OSError, json.JSONDecodeError, KeyError) as error:
+        print(f"no simulation summary ({error}); see the logs in {workdir}", file=sys.stderr)
+        for name in ("adapter", "robot", "operator"):
+            print(f"--- {name}.log (tail) ---\n" + tail(workdir / f"{name}.log"), file=sys.stderr)
+        return None
+
+
+def format_comparison(runs: dict[str, dict]) -> str:
+    """The balance summaries of several runs (label → ``BalanceMonitor.summary()``), in columns."""
+    labels = list(runs)
+    contacts = sorted({name for summary in runs.values() for name in summary["slip_max"]})
+
+    def fell(summary: dict) -> str:
+        return f"YES, at {summary['fall_time']:.1f} s" if summary["fell"] else "no"
+
+    rows = [
+        ("simulated time", [f"{runs[k]['sim_time']:.1f} s" for k in labels]),
+        ("fell", [fell(runs[k]) for k in labels]),
+        ("base height error max", [f"{runs[k]['base_height_error_max'] * 1e3:.1f} mm" for k in labels]),
+        ("base tilt error max", [f"{runs[k]['base_tilt_error_max_deg']:.1f} deg" for k in labels]),
+    ]
+    for name in contacts:
+        values = [runs[k]["slip_max"].get(name) for k in labels]
+        rows.append((f"slip {name}", ["-" if v is None else f"{v * 1e3:.1f} mm" for v in values]))
+    rows.append(("slipped (> limit)", ["YES" if runs[k]["slipped"] else "no" for k in labels]))
+    limits = runs[labels[0]]["limits"]
+    name_width = max(len(name) for name, _ in rows)
+    width = max(16, *(len(v) for _, values in rows for v in values))
+    header = f"  {'':<{name_width}}   " + "   ".join(f"{k:<{width}}" for k in labels)
+    lines = [f"balance in physics (fall: base height error > {limits['base_height'] * 1e3:.0f} mm; "
+             f"slip limit {limits['slip'] * 1e3:.0f} mm)", header]
+    lines += [f"  {name:<{name_width}}   " + "   ".join(f"{v:<{width}}" for v in values) for name, values in rows]
+    return "\n".join(lines)
