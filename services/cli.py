@@ -19,6 +19,7 @@ SUBCOMMANDS = [
     ("operator", "services.operator", "the operator-side process"),
     ("adapter", "services.adapter_cli", "an adapter: simulated robot or CAN drives"),
     ("demo", "services.demo", "robot + simulated robot + scripted operator on this machine"),
+    ("monitor", "services.monitor", "the Rerun dashboard of a running robot (file, web or native viewer)"),
     ("compare", "services.compare", "the demo through SEIKO and through plain IK in physics: balance side by side"),
 ]
 

@@ -4,13 +4,15 @@ It starts the robot service, a simulated robot (adapter) and a scripted operator
 shipped scenario (reach far beyond feasibility, make a hand contact, lift a foot) as separate
 processes, waits for the script to end, stops everything and prints a summary: control steps,
 solve time, end-to-end latency (operator send → reference at the adapter), loop jitter, the worst
-feasibility margins and the fault count.
+feasibility margins and the fault count. With ``--rerun FILE.rrd`` or ``--serve`` it also runs
+``seiko monitor`` (the Rerun dashboard) on the same endpoint, stopped with the others.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import tempfile
 import time
@@ -29,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", default="mujoco", choices=["mujoco", "kinematic"],
                         help="simulated robot: mujoco (physics, default) or kinematic (ideal tracking)")
     parser.add_argument("--port", type=int, default=0, help="robot service port on 127.0.0.1 (default: a free one)")
+    parser.add_argument("--rerun", metavar="FILE.rrd", help="also run seiko monitor, saving its recording here")
+    parser.add_argument("--serve", action="store_true",
+                        help="also run seiko monitor with a web viewer on 127.0.0.1 (URL printed)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -48,6 +53,9 @@ def main(args: argparse.Namespace) -> int:
                       "--summary", str(workdir / "adapter.json")], workdir / "adapter.log")
     processes = [robot, adapter]
     try:
+        monitor = start_monitor(args, net, scenario_path, workdir)
+        if monitor is not None:
+            processes.append(monitor)
         time.sleep(1.5)  # the robot initializes from the adapter's first joint state
         operator = spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "demo-operator", *net],
                           workdir / "operator.log")
@@ -78,9 +86,34 @@ def main(args: argparse.Namespace) -> int:
     operator_log = (workdir / "operator.log").read_text()
     rejected = operator_log.count("robot rejected")
     print(f"  operator rejections logged        {rejected}")
+    if args.rerun:
+        print(f"  dashboard recording               {args.rerun}  (open it: rerun {args.rerun})")
     ok = robot_summary["faults"] == 0 and robot_summary["infeasible"] == 0 and all(c == 0 for c in codes)
     ok = ok and not adapter_summary.get("sim", {}).get("balance", {}).get("fell", False)
     return 0 if ok else 1
+
+
+def start_monitor(
+    args: argparse.Namespace, net: list[str], scenario_path: Path, workdir: Path
+) -> subprocess.Popen | None:
+    """``seiko monitor`` with the sinks asked for, once it draws (so the recording starts with the
+    script); ``None`` when no dashboard was asked for."""
+    sinks = ["--save", args.rerun] if args.rerun else []
+    if args.serve:
+        from services.monitor import viewer_urls
+
+        grpc_port, web_port = free_port(), free_port()
+        sinks += ["--serve", "--grpc-port", str(grpc_port), "--web-port", str(web_port)]
+        web, grpc = viewer_urls(grpc_port, web_port)
+        print(f"  dashboard: {web}  (native viewer: rerun {grpc})")
+    if not sinks:
+        return None
+    log_path = workdir / "monitor.log"
+    monitor = spawn(["monitor", *net, "--scenario", str(scenario_path), *sinks], log_path)
+    deadline = time.monotonic() + 30.0
+    while monitor.poll() is None and time.monotonic() < deadline and "monitoring" not in log_path.read_text():
+        time.sleep(0.2)
+    return monitor
 
 
 def format_summary(robot: dict, adapter: dict) -> str:

@@ -1,4 +1,4 @@
-"""``seiko retarget SCENARIO.toml [--log OUT.npz]``: a scenario run offline, no networking."""
+"""``seiko retarget SCENARIO.toml [--log OUT.npz] [--rerun OUT.rrd]``: a scenario run offline, no networking."""
 
 from __future__ import annotations
 
@@ -17,14 +17,15 @@ from seiko.solvers import DEFAULT_SOLVER, SOLVERS
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="scenario TOML file")
     parser.add_argument("--log", help="write the run to this NPZ file")
+    parser.add_argument("--rerun", metavar="FILE.rrd", help="write the run as a Rerun recording (open it: rerun FILE.rrd)")
     parser.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
 
 
 def main(args: argparse.Namespace) -> int:
-    return retarget(args.scenario, args.log, args.solver)
+    return retarget(args.scenario, args.log, args.solver, args.rerun)
 
 
-def retarget(scenario_path: str, log_path: str | None, solver: str) -> int:
+def retarget(scenario_path: str, log_path: str | None, solver: str, rerun_path: str | None = None) -> int:
     path = Path(scenario_path)
     try:
         scenario = load_scenario(path)
@@ -42,4 +43,9 @@ def retarget(scenario_path: str, log_path: str | None, solver: str) -> int:
     if log_path:
         np.savez_compressed(log_path, **run.arrays)
         print(f"log written to {log_path}")
+    if rerun_path:
+        from services.dashboard import record_run  # Rerun loads only when asked for
+
+        record_run(run, preset, scenario, rerun_path)
+        print(f"recording written to {rerun_path}")
     return 0 if run.summary.infeasible_steps == 0 else 1

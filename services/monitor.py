@@ -1,0 +1,491 @@
+"""``seiko monitor``: the Rerun dashboard of a running robot, fed live over Zenoh.
+
+It asks the robot's ``info`` for its preset, subscribes to every topic of the robot (reference,
+status, joints/state, cmd/effectors, cmd/contacts, wrench/*, the liveliness tokens) and draws
+them with ``services.dashboard``: the 3D scene of the newest reference at ``--scene-rate`` (30 Hz),
+the measured ghost at ``--ghost-rate`` (10 Hz), every reference's scalars at the robot's rate, sent
+in batches at ``--plot-rate`` (5 Hz: one call per entity and batch). Receive queues are bounded
+and drop their oldest samples, so a monitor that falls behind shows fresh data late instead of
+a growing backlog, and never slows the robot down. Rerun's own batcher adds up to 200 ms before
+data reaches a sink.
+
+Sinks, any combination: ``--save FILE.rrd``; ``--serve``, a ``rerun --serve-web`` bound to
+127.0.0.1 (web viewer and gRPC; the URLs are printed); ``--viewer URL``, a running viewer or
+server (``rerun --serve-grpc --bind 127.0.0.1`` prints its URL). SIGINT / SIGTERM stop it
+cleanly: the last samples are drawn and the recording is flushed and closed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from urllib.parse import quote
+
+import numpy as np
+import rerun as rr
+import rerun_cli
+import zenoh
+
+from seiko.preset import load_preset
+from seiko.protocol import (
+    ContactCommand,
+    EffectorCommand,
+    EffectorCommands,
+    JointState,
+    Keys,
+    PoseMode,
+    ProtocolError,
+    Reference,
+    Status,
+    Wrench,
+    WrenchFrame,
+    decode_info,
+)
+from seiko.rate_loop import percentiles
+from seiko.scenario import load_scenario
+from services import session as zsession
+from services.dashboard import APP_ID, PHASE_NAMES, Dashboard, blueprint
+from services.launch import free_port
+
+log = logging.getLogger("seiko.monitor")
+
+WRENCH_MAX_AGE = 0.5  # s: a measured wrench older than this is no longer drawn
+
+
+@dataclass
+class MonitorConfig:
+    robot_id: str = "robot"
+    name: str = field(default_factory=lambda: f"monitor-{os.getpid()}")
+    preset: str | None = None  # overrides the preset named by the robot's info
+    scenario: str | None = None  # a scenario whose props are drawn too
+    scene_rate: float = 30.0  # Hz: the 3D scene, events and state lanes
+    plot_rate: float = 5.0  # Hz: batches of time series (one send per entity and batch)
+    ghost_rate: float = 10.0  # Hz: the measured posture
+    info_timeout: float = 30.0  # s to wait for the robot's info (0: forever)
+
+
+class ReferenceInbox:
+    """Every reference with its arrival time (s, UNIX; for the end-to-end latency), filled by
+    Zenoh's callback thread. Bounded: when full, the oldest is dropped, and counted."""
+
+    def __init__(self, capacity: int) -> None:
+        self._samples: deque[tuple[float, bytes]] = deque(maxlen=capacity)
+        self.dropped = 0
+
+    def __call__(self, sample: zenoh.Sample) -> None:
+        if len(self._samples) == self._samples.maxlen:
+            self.dropped += 1
+        self._samples.append((time.time(), sample.payload.to_bytes()))
+
+    def drain(self) -> list[tuple[float, bytes]]:
+        samples = []
+        while True:
+            try:
+                samples.append(self._samples.popleft())
+            except IndexError:
+                return samples
+
+
+def drain(subscriber) -> list[zenoh.Sample]:
+    """What a ring-channel subscriber holds (its newest samples: older ones were dropped)."""
+    samples = []
+    while (sample := subscriber.try_recv()) is not None:
+        samples.append(sample)
+    return samples
+
+
+class Monitor:
+    """Subscriptions of one robot, drawn into a recording by a ``Dashboard``.
+
+    References are all drawn (their scalars are plotted at the robot's rate); of the other
+    topics the newest samples are kept in Zenoh ring channels, which drop the oldest without
+    waking Python (joint states and measured wrenches arrive at the adapter's 500 Hz).
+    """
+
+    def __init__(self, config: MonitorConfig, session: zenoh.Session, recording: rr.RecordingStream) -> None:
+        self.config = config
+        self.session = session
+        self.recording = recording
+        self.keys = k = Keys(config.robot_id)
+        self.dashboard: Dashboard | None = None
+        ring = zenoh.handlers.RingChannel
+        self.references = ReferenceInbox(1024)  # 2 s at 500 Hz
+        self._reference_sub = session.declare_subscriber(k.reference, self.references)
+        self._subs = {
+            "joints/state": session.declare_subscriber(k.joints_state, ring(1)),  # only the newest is drawn
+            "wrench": session.declare_subscriber(k.wrench_all, ring(32)),  # a few per effector
+            "status": session.declare_subscriber(k.status, ring(64)),
+            "cmd/effectors": session.declare_subscriber(k.cmd_effectors, ring(64)),
+            "cmd/contacts": session.declare_subscriber(k.cmd_contacts, ring(256)),
+            "alive": session.liveliness().declare_subscriber(f"{k.prefix}/alive/**", ring(256), history=True),
+        }
+        self._token = session.liveliness().declare_token(k.alive("monitor", config.name))
+        self.reference: Reference | None = None
+        self.joints: JointState | None = None
+        self.wrenches: dict[str, tuple[float, Wrench]] = {}  # effector -> (arrival, wrench)
+        self.raw: dict[str, tuple[float, EffectorCommand]] = {}  # effector -> (stamp, newest command)
+        self.last_command_seq = 0
+        self.counts = {"references": 0, "statuses": 0, "joint_states": 0, "scene_frames": 0, "malformed": 0}
+        self.scene_lags: deque[float] = deque(maxlen=200_000)  # s, newest reference stamp -> scene handed to Rerun
+        self.plot_lags: deque[float] = deque(maxlen=200_000)  # s, each reference stamp -> its scalars handed to Rerun
+        self.latencies: deque[float] = deque(maxlen=200_000)  # s, operator send -> reference arrival
+        self._unplotted: list[float] = []  # stamps of references whose scalars wait for the next plot batch
+        self._next_ghost = self._next_plot = 0.0
+
+    # --- start-up ------------------------------------------------------------------------------
+
+    def wait_for_info(self, stop: threading.Event) -> dict | None:
+        deadline = time.monotonic() + self.config.info_timeout if self.config.info_timeout > 0 else float("inf")
+        while not stop.is_set() and time.monotonic() < deadline:
+            for reply in self.session.get(self.keys.info, timeout=1.0):
+                if reply.ok is not None:
+                    try:
+                        return decode_info(reply.ok.payload.to_bytes())
+                    except ProtocolError as error:
+                        log.warning("robot info: %s", error)
+            stop.wait(0.2)
+        return None
+
+    def start(self, info: dict) -> None:
+        preset = load_preset(self.config.preset or info["preset"])
+        robot = preset.robot(with_visuals=True)
+        if robot.joint_names != info["joint_names"]:
+            raise ValueError(f"preset {preset.name!r} does not match the robot's joints; pass --preset")
+        props = preset.props + (load_scenario(self.config.scenario).props if self.config.scenario else ())
+        self.dashboard = Dashboard(self.recording, preset, robot, props, clock="timestamp", ghost=True)
+        self.dashboard.text(time.time(), f"monitoring {self.keys.prefix}: {preset.name}, {info.get('rate_hz', '?')} Hz")
+        # What queued while the model loaded is stale: start from fresh samples.
+        self.references.drain()
+        for topic, subscriber in self._subs.items():
+            if topic != "alive":
+                drain(subscriber)
+        log.info("monitoring %s (%s)", self.keys.prefix, preset.name)
+
+    # --- the loop ----------------------------------------------------------------------------------
+
+    def run(self, stop: threading.Event) -> dict:
+        started = time.time(), time.process_time()
+        info = self.wait_for_info(stop)
+        if info is None:
+            if not stop.is_set():
+                log.error("no robot answered on %s", self.keys.info)
+            return self.summary(started)
+        try:
+            self.start(info)
+        except (KeyError, ValueError, OSError) as error:  # an unknown or mismatched preset
+            log.error("cannot draw %s: %s", self.keys.prefix, error)
+            return self.summary(started)
+        period = 1.0 / self.config.scene_rate
+        deadline = time.monotonic()
+        while not stop.is_set():
+            self.step()
+            deadline += period
+            pause = deadline - time.monotonic()
+            if pause > 0:
+                stop.wait(pause)
+            else:
+                deadline = time.monotonic()  # behind: skip the missed ticks, don't burst
+        self.step(final=True)
+        return self.summary(started)
+
+    def step(self, final: bool = False) -> None:
+        """Draw everything that arrived since the last step and hand the scene to Rerun (and,
+        at ``plot_rate``, the batched time series)."""
+        dashboard = self.dashboard
+        assert dashboard is not None
+        for sample in drain(self._subs["alive"]):
+            who = str(sample.key_expr).split("/alive/", 1)[-1]
+            dashboard.text(time.time(), f"{who} {'up' if sample.kind == zenoh.SampleKind.PUT else 'gone'}")
+        for command in self._decoded("cmd/contacts", ContactCommand):
+            what = f"{command.action.name.lower()} {command.effector}"
+            dashboard.text(command.header.stamp, f"cmd/contacts from {command.header.sender}: {what}")
+        for message in self._decoded("cmd/effectors", EffectorCommands):
+            for command in message.commands:
+                if command.mode is not PoseMode.NONE:
+                    self.raw[command.name] = (message.header.stamp, command)
+        for status in self._decoded("status", Status):
+            self._status(status)
+        for arrival, payload in self.references.drain():
+            if (reference := self._decode(Reference, payload)) is not None:
+                self._reference(arrival, reference)
+        for joints in self._decoded("joints/state", JointState):
+            self.joints = joints
+            self.counts["joint_states"] += 1
+        for sample in drain(self._subs["wrench"]):
+            if (wrench := self._decode(Wrench, sample.payload.to_bytes())) is not None:
+                self.wrenches[str(sample.key_expr).rsplit("/", 1)[-1]] = (time.time(), wrench)
+        self._scene()
+        plot = final or time.monotonic() >= self._next_plot
+        if plot and self.reference is not None:
+            now = time.time()
+            dashboard.scalar("/plots/latency/monitor_lag_ms", now, (now - self.reference.header.stamp) * 1e3)
+        dashboard.flush(series=plot)
+        handed = time.time()
+        if self.reference is not None:
+            self.scene_lags.append(handed - self.reference.header.stamp)
+        if plot:
+            self.plot_lags.extend(handed - stamp for stamp in self._unplotted)
+            self._unplotted = []
+            self._next_plot = time.monotonic() + 1.0 / self.config.plot_rate
+
+    def _decoded(self, topic: str, message_type) -> list:
+        messages = (self._decode(message_type, sample.payload.to_bytes()) for sample in drain(self._subs[topic]))
+        return [message for message in messages if message is not None]
+
+    def _decode(self, message_type, payload: bytes):
+        try:
+            return message_type.decode(payload)
+        except ProtocolError as error:
+            self.counts["malformed"] += 1
+            log.debug("malformed %s: %s", message_type.__name__, error)
+            return None
+
+    def _reference(self, arrival: float, reference: Reference) -> None:
+        dashboard = self.dashboard
+        t = reference.header.stamp
+        if self.reference is not None:
+            dashboard.scalar("/plots/latency/period_ms", t, (t - self.reference.header.stamp) * 1e3)
+        if reference.command_seq and reference.command_seq != self.last_command_seq:
+            # The first reference carrying a new command: operator send -> reference received.
+            latency = arrival - reference.command_stamp
+            self.latencies.append(latency)
+            dashboard.scalar("/plots/latency/end_to_end_ms", t, latency * 1e3)
+            self.last_command_seq = reference.command_seq
+        dashboard.posture_scalars(t, reference.tau)
+        dashboard.contact_scalars(t, reference.effectors)
+        dashboard.phases(t, {e.name: PHASE_NAMES[e.phase] for e in reference.effectors})
+        self.reference = reference
+        self._unplotted.append(t)
+        self.counts["references"] += 1
+
+    def _status(self, status: Status) -> None:
+        dashboard = self.dashboard
+        t = status.header.stamp
+        dashboard.scalar("/plots/timing/solve_us", t, status.solve_time_us)
+        dashboard.scalar("/plots/timing/step_us", t, status.step_time_us)
+        dashboard.scalar("/plots/timing/jitter_p99_us", t, status.period_p99_us)
+        dashboard.scalar("/plots/equilibrium/base_residual", t, status.base_residual)
+        for name, value in status.ratios:
+            dashboard.scalar(f"/plots/ratios/top/{name}", t, value)
+        dashboard.state("robot", t, status.state, describe="robot")
+        dashboard.state("lease", t, status.lease_holder or "nobody", describe="lease holder")
+        for event in status.events:
+            dashboard.text(t, event)
+        for fault in status.faults:
+            dashboard.text(t, f"fault: {fault}", "ERROR")
+        for reason, count in status.rejections:
+            dashboard.text(t, f"rejected ({count}x): {reason}", "WARN")
+        self.counts["statuses"] += 1
+
+    def _scene(self) -> None:
+        dashboard, reference = self.dashboard, self.reference
+        if reference is None:
+            return
+        t = reference.header.stamp
+        dashboard.scene(t, reference.q, reference.effectors)
+        self.counts["scene_frames"] += 1
+        for name, (stamp, command) in self.raw.items():
+            dashboard.raw_target(stamp, name, command.position, command.orientation)
+        self.raw.clear()
+        now = time.time()
+        fresh = {
+            name: (w.frame is WrenchFrame.LOCAL, w.wrench)
+            for name, (arrival, w) in self.wrenches.items() if now - arrival < WRENCH_MAX_AGE
+        }
+        if fresh or self.wrenches:
+            dashboard.measured_wrenches(t, reference.q, fresh)
+            self.wrenches = {name: v for name, v in self.wrenches.items() if name in fresh}
+        if self.joints is not None and time.monotonic() >= self._next_ghost:
+            q = self.measured_configuration(self.joints, reference.q)
+            if q is not None:
+                dashboard.measured(self.joints.header.stamp, q)
+            self._next_ghost = time.monotonic() + 1.0 / self.config.ghost_rate
+
+    def measured_configuration(self, joints: JointState, reference_q: np.ndarray) -> np.ndarray | None:
+        """The measured q: the measured base pose when the adapter knows it, else the
+        reference's base; ``None`` if the joint count does not match the robot."""
+        robot = self.dashboard.robot
+        if joints.positions.shape != (robot.nj,):
+            return None
+        base = joints.base_pose if joints.base_pose.shape == (robot.nq_base,) else reference_q[: robot.nq_base]
+        return np.concatenate([base, joints.positions])
+
+    def summary(self, started: tuple[float, float]) -> dict:
+        wall = time.time() - started[0]
+
+        def stats(values: deque[float]) -> list[float]:
+            p50, p99 = percentiles(values)
+            return [p50 * 1e3, p99 * 1e3, max(values, default=0.0) * 1e3]
+
+        return {
+            **self.counts,
+            "references_dropped": self.references.dropped,
+            "scene_lag_ms": stats(self.scene_lags),  # p50, p99, max
+            "plot_lag_ms": stats(self.plot_lags),
+            "end_to_end_latency_ms": stats(self.latencies),
+            "cpu_percent": 100.0 * (time.process_time() - started[1]) / wall if wall > 0 else 0.0,
+            "duration_s": wall,
+        }
+
+    def close(self) -> None:
+        for entity in (self._reference_sub, *self._subs.values(), self._token):
+            try:
+                entity.undeclare()
+            except Exception:  # noqa: BLE001 - best effort at shutdown
+                pass
+
+
+# --- viewers ---------------------------------------------------------------------------------------------
+
+
+def viewer_urls(grpc_port: int, web_port: int) -> tuple[str, str]:
+    """``(web, grpc)``: the browser URL of a ``rerun --serve-web`` and its gRPC proxy URL."""
+    grpc = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+    return f"http://127.0.0.1:{web_port}/?url={quote(grpc, safe='')}", grpc
+
+
+class ViewerServer:
+    """``rerun --serve-web`` bound to 127.0.0.1: a web viewer over HTTP and the gRPC proxy the
+    monitor logs to. (The SDK's ``serve_grpc`` / ``serve_web_viewer`` bind every interface.)"""
+
+    def __init__(self, grpc_port: int, web_port: int, timeout: float = 15.0) -> None:
+        self.grpc_port = grpc_port or free_port()
+        self.web_port = web_port or free_port()
+        self.web_url, self.grpc_url = viewer_urls(self.grpc_port, self.web_port)
+        # Its own process group: stopping it reaches the viewer binary even through a wrapper
+        # script, and a Ctrl-C meant for the monitor does not kill it before the last flush.
+        self.process = subprocess.Popen(
+            [rerun_executable(), "--serve-web", "--bind", "127.0.0.1",
+             "--port", str(self.grpc_port), "--web-viewer-port", str(self.web_port)],
+            stdout=subprocess.DEVNULL, env={**os.environ, "RUST_LOG": "warn"}, start_new_session=True,
+        )
+        deadline = time.monotonic() + timeout
+        while not _listening(self.grpc_port):
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                self.stop()
+                raise RuntimeError(f"rerun --serve-web did not start on ports {self.grpc_port}/{self.web_port}")
+            time.sleep(0.1)
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGTERM)
+            try:
+                self.process.wait(5.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+
+
+def optimize_recording(path: str, timeout: float = 60.0) -> None:
+    """Compact a live recording in place with ``rerun rrd optimize``: logging live leaves one small
+    chunk per entity and batcher tick (~1 kB of overhead each), compaction makes it ~2.5x smaller
+    and quicker to open. On failure the recording is left as it was."""
+    temporary = f"{path}.optimizing"
+    try:
+        done = subprocess.run([rerun_executable(), "rrd", "optimize", path, "-o", temporary],
+                              capture_output=True, text=True, timeout=timeout, env={**os.environ, "RUST_LOG": "warn"})
+        if done.returncode == 0:
+            os.replace(temporary, path)
+            return
+        log.warning("rerun rrd optimize failed, %s kept as recorded: %s", path, done.stderr.strip()[-500:])
+    except (OSError, subprocess.TimeoutExpired) as error:
+        log.warning("rerun rrd optimize: %s; %s kept as recorded", error, path)
+    if os.path.exists(temporary):
+        os.remove(temporary)
+
+
+def rerun_executable() -> str:
+    """The viewer binary shipped in the rerun-sdk wheel (the ``rerun`` on PATH is a Python
+    wrapper that runs it as a child), or ``RERUN_CLI_PATH`` as that wrapper honours it."""
+    binary = os.environ.get("RERUN_CLI_PATH") or os.path.join(os.path.dirname(rerun_cli.__file__), "rerun")
+    return binary if os.path.exists(binary) else "rerun"
+
+
+def _listening(port: int) -> bool:
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+            return True
+    except OSError:
+        return False
+
+
+# --- command line ------------------------------------------------------------------------------------------
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sinks = parser.add_argument_group("rerun sinks (at least one)")
+    sinks.add_argument("--save", metavar="FILE.rrd", help="write the recording to this file")
+    sinks.add_argument("--serve", action="store_true", help="serve a web viewer on 127.0.0.1 and print its URL")
+    sinks.add_argument("--grpc-port", type=int, default=9876, help="--serve: gRPC port (default 9876; 0: a free one)")
+    sinks.add_argument("--web-port", type=int, default=9090, help="--serve: web viewer port (default 9090; 0: a free one)")
+    sinks.add_argument("--viewer", metavar="URL",
+                       help="log to a running viewer or server, e.g. rerun+http://127.0.0.1:9876/proxy")
+    parser.add_argument("--preset", help="preset name or TOML path (default: the one the robot's info names)")
+    parser.add_argument("--scenario", metavar="FILE", help="also draw this scenario's props")
+    parser.add_argument("--scene-rate", type=float, default=30.0, help="Hz of the 3D scene (default 30)")
+    parser.add_argument("--plot-rate", type=float, default=5.0, help="Hz of the batched time-series sends (default 5)")
+    parser.add_argument("--ghost-rate", type=float, default=10.0, help="Hz of the measured-posture ghost (default 10)")
+    parser.add_argument("--name", help="monitor identity for alive/monitor/<name> (default monitor-<pid>)")
+    parser.add_argument("--info-timeout", type=float, default=30.0, help="s to wait for the robot (default 30; 0: forever)")
+    parser.add_argument("--summary", metavar="FILE", help="write a JSON summary (counts, drops, lag, CPU) here on exit")
+    zsession.add_arguments(parser)
+
+
+def main(args: argparse.Namespace) -> int:
+    if not (args.save or args.serve or args.viewer):
+        print("seiko monitor: choose a sink: --save FILE.rrd, --serve or --viewer URL", file=sys.stderr)
+        return 2
+    config = MonitorConfig(
+        robot_id=args.robot_id, preset=args.preset, scenario=args.scenario, scene_rate=args.scene_rate,
+        plot_rate=args.plot_rate, ghost_rate=args.ghost_rate, info_timeout=args.info_timeout,
+        **({"name": args.name} if args.name else {}),
+    )
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    server = None
+    sinks: list = []
+    if args.save:
+        sinks.append(rr.FileSink(args.save))
+    if args.serve:
+        try:
+            server = ViewerServer(args.grpc_port, args.web_port)
+        except (RuntimeError, OSError) as error:
+            print(f"seiko monitor: {error}", file=sys.stderr)
+            return 1
+        sinks.append(rr.GrpcSink(server.grpc_url))
+        print(f"web viewer:    {server.web_url}\nnative viewer: rerun {server.grpc_url}", flush=True)
+    if args.viewer:
+        sinks.append(rr.GrpcSink(args.viewer))
+    recording = rr.RecordingStream(APP_ID)
+    recording.set_sinks(*sinks, default_blueprint=blueprint(live=True))
+    session = zsession.open_session(args)
+    monitor = Monitor(config, session, recording)
+    code = 0
+    try:
+        summary = monitor.run(stop)
+        code = 0 if monitor.dashboard is not None else 1
+    finally:
+        monitor.close()
+        zsession.close_session(session)
+        recording.flush(timeout_sec=10.0)
+        recording.disconnect()
+        if server is not None:
+            server.stop()
+        if args.save:
+            optimize_recording(args.save)
+    log.info("stopped: %s", json.dumps(summary))
+    if args.summary:
+        with open(args.summary, "w") as handle:
+            json.dump(summary, handle, indent=2)
+    return code

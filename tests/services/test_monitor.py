@@ -1,0 +1,144 @@
+"""``seiko monitor`` against a real robot service, adapter and operator over Zenoh: the recording it
+saves, read back with Rerun's own reader."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seiko.preset import load_preset
+from seiko.protocol import EffectorCommand, PoseMode
+from services.dashboard import FORCE_SCALE
+from test_dashboard import read_recording
+
+pytestmark = pytest.mark.integration
+
+TALOS = load_preset("talos")
+
+
+def start_monitor(stack, *args: str) -> tuple[subprocess.Popen, Path]:
+    log = stack.tmp / "monitor.log"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "services.cli", "monitor", "--connect", stack.endpoint, *args],
+        stdout=open(log, "w"), stderr=subprocess.STDOUT, start_new_session=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    return process, log
+
+
+def test_the_monitor_records_a_live_robot(stack):
+    stack.robot()
+    stack.adapter()
+    client = stack.client("alice")
+    status = stack.wait_ready(client)
+    rrd, summary_path = stack.tmp / "live.rrd", stack.tmp / "monitor.json"
+    monitor, log = start_monitor(stack, "--save", str(rrd), "--summary", str(summary_path), "--name", "dash")
+    try:
+        assert stack.wait_until(lambda: "monitoring seiko/robot" in log.read_text(), timeout=30.0), log.read_text()
+        assert client.acquire(timeout=5.0)
+        start = status.effector("left_hand")
+        target = start.position + np.array([0.10, 0.0, 0.10])
+        command = EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, target, start.orientation)
+        end = time.monotonic() + 4.0
+        while time.monotonic() < end:
+            client.send_effectors([command])
+            time.sleep(0.01)
+        monitor.send_signal(signal.SIGINT)
+        assert monitor.wait(20) == 0, log.read_text()
+    finally:
+        if monitor.poll() is None:
+            monitor.kill()
+            monitor.wait()
+
+    summary = json.loads(summary_path.read_text())
+    assert summary["references"] > 1500 and summary["references_dropped"] == 0
+    assert summary["scene_lag_ms"][0] < 200.0 and summary["plot_lag_ms"][0] < 500.0
+    recording = read_recording(rrd)
+    robot = TALOS.robot(with_visuals=True)
+    assert recording.blueprints == 1 and not Path(f"{rrd}.optimizing").exists()
+
+    # The reference posture moves the hand; the measured ghost is drawn too.
+    hand = np.array(recording.column("/world/robot/arm_left_7_link_0", "Transform3D:translation"))[:, 0]
+    assert np.linalg.norm(hand[-1] - hand[0]) > 0.05
+    assert "/world/measured/arm_left_7_link_0" in recording.rows
+    ghost = np.array(recording.column("/world/measured/arm_left_7_link_0", "Transform3D:translation"))[:, 0]
+    assert np.linalg.norm(ghost[-1] - hand[-1]) < 0.01  # the kinematic adapter tracks the reference
+
+    # Operator's raw target, the filtered target that reached it, the achieved pose near it.
+    raw = np.array(recording.column("/world/targets/left_hand/raw", "Transform3D:translation"))[:, 0]
+    assert np.allclose(raw[-1], target, atol=1e-6)
+    filtered = np.array(recording.column("/world/targets/left_hand/filtered", "Transform3D:translation"))[:, 0]
+    assert np.linalg.norm(filtered[-1] - target) < 0.02
+    achieved = np.array(recording.column("/world/targets/left_hand/achieved", "Transform3D:translation"))[:, 0]
+    assert np.linalg.norm(achieved[-1] - target) < np.linalg.norm(achieved[0] - target) - 0.05
+
+    # Scalars of every reference, at the robot's 500 Hz, on the robot's clock.
+    times = recording.times("/plots/torque/max")
+    assert len(times) > 1500 and np.median(np.diff(times)) == pytest.approx(0.002, abs=2e-4)
+    ratios = np.array(recording.column("/plots/torque/joints", "Scalars:scalars"))
+    assert ratios.shape == (len(times), robot.nj) and np.allclose(
+        np.array(recording.column("/plots/torque/max", "Scalars:scalars"))[:, 0], ratios.max(axis=1)
+    )
+    normal = np.array(recording.column("/plots/forces/normal", "Scalars:scalars"))
+    feet = [TALOS.effector_names.index(name) for name in ("left_foot", "right_foot")]
+    assert np.allclose(normal[:, feet].sum(axis=1), robot.mass * 9.81, rtol=0.01)  # the feet carry the robot
+    latency = np.array(recording.column("/plots/latency/end_to_end_ms", "Scalars:scalars"))[:, 0]
+    assert len(latency) > 100 and 0.0 < np.median(latency) < 100.0
+    assert len(recording.times("/plots/timing/solve_us")) > 40  # status, ~20 Hz
+
+    # Contact force arrows carry the robot's weight, with the plotted normal forces.
+    arrow_times = recording.times("/world/contacts/forces")
+    for i in (0, -1):
+        vectors = np.array(recording.column("/world/contacts/forces", "Arrows3D:vectors")[i])
+        assert vectors.shape == (2, 3)
+        k = int(np.searchsorted(times, arrow_times[i]))
+        assert times[k] == pytest.approx(arrow_times[i], abs=1e-9)
+        assert np.allclose(sorted(vectors[:, 2] / FORCE_SCALE), sorted(normal[k, feet]), rtol=0.01)
+
+    # Robot state, lease and liveliness in the lanes and the log.
+    assert ["running"] in recording.column("/states/robot", "StateChange:state")
+    assert ["alice"] in recording.column("/states/lease", "StateChange:state")
+    texts = [t[0] for t in recording.column("/log", "TextLog:text")]
+    assert any(text == "monitor/dash up" for text in texts), texts
+    assert any("operator/alice up" in text for text in texts), texts
+    assert any(text.startswith("lease holder") and text.endswith("alice") for text in texts), texts
+
+
+def listening_addresses(port: int) -> set[str]:
+    """IPv4 addresses listening on ``port`` (from /proc/net/tcp; state 0A is LISTEN)."""
+    addresses = set()
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        address, port_hex = local.split(":")
+        if state == "0A" and int(port_hex, 16) == port:
+            addresses.add(".".join(str(int(address[i : i + 2], 16)) for i in (6, 4, 2, 0)))
+    return addresses
+
+
+def test_serve_starts_a_loopback_web_viewer_and_stops_it(stack):
+    monitor, log = start_monitor(stack, "--serve", "--grpc-port", "0", "--web-port", "0", "--info-timeout", "4")
+    try:
+        assert stack.wait_until(lambda: "native viewer" in log.read_text(), timeout=20.0), log.read_text()
+        lines = log.read_text().splitlines()
+        web = next(line.split()[-1] for line in lines if line.startswith("web viewer:"))
+        grpc = next(line.split()[-1] for line in lines if line.startswith("native viewer:"))
+        web_port, grpc_port = int(web.split(":")[2].split("/")[0]), int(grpc.split(":")[2].split("/")[0])
+        assert listening_addresses(web_port) == {"127.0.0.1"} and listening_addresses(grpc_port) == {"127.0.0.1"}
+        with urllib.request.urlopen(web, timeout=5) as reply:
+            assert reply.status == 200
+        assert monitor.wait(20) == 1  # no robot answered within --info-timeout
+    finally:
+        if monitor.poll() is None:
+            monitor.kill()
+            monitor.wait()
+    assert "no robot answered" in log.read_text()
+    assert stack.wait_until(lambda: not listening_addresses(web_port) and not listening_addresses(grpc_port), timeout=5.0)
