@@ -4,7 +4,9 @@ A backend turns a ``QPProblem`` into a ``QPSolution`` and may keep state between
 start the next solve (SEIKO's problems change little from one 2 ms step to the next).
 
 - ``daqp``: dual active-set, warm-started from the previous active set (the default: the
-  benchmark measures it several times faster than PIQP on SEIKO's problems).
+  benchmark measures it several times faster than PIQP on SEIKO's problems). Active-set methods
+  can fail numerically (cycling) where an interior-point method does not: a failed DAQP solve is
+  retried cold, then handed to PIQP, so a step fails only if both fail.
 - ``piqp``: proximal interior point, no warm start; the user's choice, kept supported and tested.
 """
 
@@ -31,11 +33,34 @@ SOLVERS = ("daqp", "piqp")
 DEFAULT_SOLVER = "daqp"
 
 
+class FallbackSolver:
+    """``primary``, and ``secondary`` for the problems the primary fails on."""
+
+    def __init__(self, primary: QPSolver, secondary: QPSolver) -> None:
+        self.primary, self.secondary = primary, secondary
+        self.name = primary.name
+        self.fallbacks = 0
+
+    def solve(self, problem: QPProblem) -> QPSolution:
+        solution = self.primary.solve(problem)
+        if solution.ok:
+            return solution
+        self.fallbacks += 1
+        backup = self.secondary.solve(problem)
+        backup.message = f"{self.primary.name} failed ({solution.message}); {self.secondary.name}: {backup.message}"
+        return backup
+
+    def reset(self) -> None:
+        self.primary.reset()
+        self.secondary.reset()
+
+
 def make_solver(name: str = DEFAULT_SOLVER) -> QPSolver:
     if name == "daqp":
         from seiko.solvers.daqp_solver import DaqpSolver
+        from seiko.solvers.piqp_solver import PiqpSolver
 
-        return DaqpSolver()
+        return FallbackSolver(DaqpSolver(), PiqpSolver())
     if name == "piqp":
         from seiko.solvers.piqp_solver import PiqpSolver
 

@@ -32,6 +32,16 @@ class DaqpSolver:
         self._dims = None
 
     def solve(self, problem: QPProblem) -> QPSolution:
+        """Warm-started solve; a warm start that fails (e.g. cycling) is retried cold once."""
+        warm = self._model is not None
+        solution = self._solve(problem)
+        if not solution.ok and warm:
+            retry = self._solve(problem)
+            retry.message = f"{solution.message}, cold retry: {retry.message}"
+            return retry
+        return solution
+
+    def _solve(self, problem: QPProblem) -> QPSolution:
         n, m_eq, m_in = problem.n, problem.b.shape[0], problem.g_lower.shape[0]
         dims = (n, m_eq, m_in)
         if dims != self._dims:
