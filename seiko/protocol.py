@@ -258,10 +258,11 @@ class Reader:
             raise ProtocolError("string is not UTF-8") from None
 
     def array(self, limit: int = 4096) -> np.ndarray:
+        """A ``list[float64]`` as a read-only view of the payload (no copy)."""
         size = self.varint()
         if size > limit:
             raise ProtocolError(f"array of {size} values exceeds {limit}")
-        return np.frombuffer(self._take(8 * size), dtype="<f8").astype(float)
+        return np.frombuffer(self._take(8 * size), dtype="<f8")
 
     def strings(self, limit: int = 1024) -> list[str]:
         size = self.varint()
