@@ -94,12 +94,7 @@ def robot_meta(retargeter: Retargeter) -> dict:
             }
             for e in preset.effectors
         },
-        "limits": {
-            "position_lower": limits.position_lower.tolist(),
-            "position_upper": limits.position_upper.tolist(),
-            "velocity": limits.velocity.tolist(),
-            "torque": limits.torque.tolist(),
-        },
+        "limits": limits.as_dict(),
     }
 
 
@@ -304,8 +299,7 @@ def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFA
         "effectors": {h.name: {"frame": h.spec.frame, "contact": h.spec.contact, "mu": h.spec.friction,
                                "cop_half_size": list(h.spec.cop_half_size), "normal_force": list(h.spec.normal_force)}
                       for h in qp.hands},
-        "limits": {"position_lower": robot.limits.position_lower.tolist(), "position_upper": robot.limits.position_upper.tolist(),
-                   "velocity": robot.limits.velocity.tolist(), "torque": robot.limits.torque.tolist()},
+        "limits": robot.limits.as_dict(),
     }
     arrays["meta"] = np.array(json.dumps(meta))
     return RunLog(arrays, summary)

@@ -101,6 +101,15 @@ class JointLimits:
     velocity: np.ndarray
     torque: np.ndarray
 
+    def as_dict(self) -> dict[str, list[float]]:
+        """JSON-ready (rad, rad/s, Nm)."""
+        return {
+            "position_lower": self.position_lower.tolist(),
+            "position_upper": self.position_upper.tolist(),
+            "velocity": self.velocity.tolist(),
+            "torque": self.torque.tolist(),
+        }
+
 
 class Robot:
     """A Pinocchio model, its data, and the limits SEIKO enforces.

@@ -53,17 +53,20 @@ def _preset_with_contacts(preset: Preset, enable: tuple[str, ...]) -> Preset:
     return dataclasses.replace(preset, effectors=effectors)
 
 
-def run_bimanual(config: BenchConfig, solver: str, steps: int, warmup: int) -> dict:
-    qp = BimanualQP(load_preset(config.robot), solver=solver)
-    qp.fade_in = 0.0
-    origin = qp.object_position.copy()
+def circle(k: int) -> np.ndarray:
+    """The offset (m) of a slow 5 cm circle, 0.25 Hz, at step ``k``: moving targets keep the QP busy."""
+    phase = 2 * math.pi * 0.25 * k * DT
+    return 0.05 * np.array([math.cos(phase) - 1.0, math.sin(phase), 0.5 * math.sin(phase)])
+
+
+def time_steps(config: BenchConfig, solver: str, steps: int, warmup: int, command, update, variables) -> dict:
+    """``command(k)`` then ``update()`` for ``warmup + steps`` steps; statistics of the timed ones."""
     totals, model, assembly, solve = [], [], [], []
     failures = 0
     for k in range(warmup + steps):
-        phase = 2 * math.pi * 0.25 * k * DT
-        qp.set_object_target(origin + 0.05 * np.array([math.cos(phase) - 1.0, math.sin(phase), 0.5 * math.sin(phase)]))
+        command(k)
         start = time.perf_counter()
-        result = qp.update(DT)
+        result = update()
         elapsed = time.perf_counter() - start
         failures += not result.ok
         if k >= warmup:
@@ -71,10 +74,6 @@ def run_bimanual(config: BenchConfig, solver: str, steps: int, warmup: int) -> d
             model.append(result.timings.model)
             assembly.append(result.timings.assembly)
             solve.append(result.timings.solve)
-    return _row(config, solver, steps, failures, totals, model, assembly, solve, qp.robot.nj + 12)
-
-
-def _row(config, solver, steps, failures, totals, model, assembly, solve, variables) -> dict:
     us = 1e6
     return {
         "description": config.description,
@@ -86,37 +85,36 @@ def _row(config, solver, steps, failures, totals, model, assembly, solve, variab
         "model_us": float(np.median(model) * us),
         "assembly_us": float(np.median(assembly) * us),
         "solve_us": float(np.median(solve) * us),
-        "variables": int(variables),
+        "variables": int(variables()),
     }
 
 
 def run_config(config: BenchConfig, solver: str, steps: int = 3000, warmup: int = 500) -> dict:
     preset = load_preset(config.robot)
     if preset.bimanual is not None:
-        return run_bimanual(config, solver, steps, warmup)
-    preset = _preset_with_contacts(preset, config.enable)
-    retargeter = Retargeter(preset, solver=solver, fade_in=0.0)
+        qp = BimanualQP(preset, solver=solver)
+        qp.fade_in = 0.0
+        origin = qp.object_position.copy()
+        return time_steps(
+            config, solver, steps, warmup,
+            lambda k: qp.set_object_target(origin + circle(k)),
+            lambda: qp.update(DT),
+            lambda: qp.robot.nj + 12,
+        )
+    retargeter = Retargeter(_preset_with_contacts(preset, config.enable), solver=solver, fade_in=0.0)
     if not retargeter.reset():
         raise RuntimeError(f"{config.name}: {retargeter.fault}")
     free = [n for n in retargeter.effector_names if not retargeter.seiko.effectors[n].enabled]
     origins = {n: retargeter.effector_pose(n)[0] for n in free}
-    totals, model, assembly, solve = [], [], [], []
-    failures = 0
-    for k in range(warmup + steps):
-        phase = 2 * math.pi * 0.25 * k * DT
+
+    def command(k: int) -> None:
         for name in free:
-            offset = 0.05 * np.array([math.cos(phase) - 1.0, math.sin(phase), 0.5 * math.sin(phase)])
-            retargeter.set_pose_target(name, origins[name] + offset)
-        start = time.perf_counter()
-        result = retargeter.update(DT)
-        elapsed = time.perf_counter() - start
-        failures += not result.ok
-        if k >= warmup:
-            totals.append(elapsed)
-            model.append(result.timings.model)
-            assembly.append(result.timings.assembly)
-            solve.append(result.timings.solve)
-    return _row(config, solver, steps, failures, totals, model, assembly, solve, retargeter.seiko.solution_x.shape[0])
+            retargeter.set_pose_target(name, origins[name] + circle(k))
+
+    return time_steps(
+        config, solver, steps, warmup, command, lambda: retargeter.update(DT),
+        lambda: retargeter.seiko.solution_x.shape[0],
+    )
 
 
 def run(robots: list[str] | None = None, solver: str = "daqp", steps: int = 3000) -> dict[str, dict]:

@@ -243,12 +243,7 @@ class RobotService:
                 {"name": e.name, "frame": e.frame, "contact": e.contact, "enabled_at_start": e.enabled}
                 for e in preset.effectors
             ],
-            "limits": {
-                "position_lower": limits.position_lower.tolist(),
-                "position_upper": limits.position_upper.tolist(),
-                "velocity": limits.velocity.tolist(),
-                "torque": limits.torque.tolist(),
-            },
+            "limits": limits.as_dict(),
             "rate_hz": self.config.rate,
             "dt_ahead": self.config.dt_ahead,
         }
