@@ -18,6 +18,7 @@ SUBCOMMANDS = [
     ("robot", "services.robot", "the robot-side service: SEIKO at a fixed rate over Zenoh"),
     ("operator", "services.operator", "the operator-side process"),
     ("adapter", "services.adapter_cli", "an adapter: simulated robot or CAN drives"),
+    ("router", "services.router", "a Zenoh router: the hub of a multi-machine deployment (TLS, access control)"),
     ("demo", "services.demo", "robot + simulated robot + scripted operator on this machine"),
     ("monitor", "services.monitor", "the Rerun dashboard of a running robot (file, web or native viewer)"),
     ("compare", "services.compare", "the demo through SEIKO and through plain IK in physics: balance side by side"),

@@ -1,0 +1,44 @@
+"""``seiko router`` with its loopback defaults: it routes between clients and stops cleanly."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import time
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from deploy_stack import Process, wait_for
+
+pytestmark = pytest.mark.integration
+
+
+def client(endpoint: str) -> zenoh.Session:
+    config = {"mode": "client", "connect": {"endpoints": [endpoint]}, "scouting": {"multicast": {"enabled": False}}}
+    return zenoh.open(zenoh.Config.from_json5(json.dumps(config)))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_the_router_routes_between_two_clients_and_stops_on_a_signal(tmp_path: Path, sig):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    router = Process.seiko(["router", "--listen", endpoint], tmp_path / "router.log")
+    try:
+        wait_for(lambda: "up:" in router.log(), 20.0, "the router", [router])
+        # Clients do not talk to each other: everything between them goes through the router.
+        publisher, subscriber = client(endpoint), client(endpoint)
+        received: list[str] = []
+        subscriber.declare_subscriber("seiko/robot/status", lambda sample: received.append(sample.payload.to_string()))
+        time.sleep(0.3)
+        publisher.put("seiko/robot/status", "through the router")
+        wait_for(lambda: received, 2.0, "the publication")
+        assert "link from tcp/127.0.0.1" in router.log()  # each client's link is logged
+        for session in (publisher, subscriber):
+            session.close()
+    finally:
+        code = router.stop(sig)
+    assert code == 0 and "router stopped" in router.log()
