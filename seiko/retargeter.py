@@ -259,8 +259,14 @@ class Retargeter:
 
     # --- the loop -----------------------------------------------------------------------------
 
-    def update(self, dt: float) -> UpdateResult:
-        """One control step; never raises for a numerical reason (see the module docstring)."""
+    def update(self, dt: float, prepare_next: bool = True) -> UpdateResult:
+        """One control step; never raises for a numerical reason (see the module docstring).
+
+        ``prepare_next``: compute the state-dependent part of the next QP now (kinematics and
+        equilibrium terms at the new state), so that the next step's filters see the effector
+        poses of the new state. A control loop passes False and calls ``prepare`` itself after
+        publishing, to keep that work off the command-to-reference path.
+        """
         seiko = self.seiko
         events = self.switching.update(self.time, dt)
         for name, effector in seiko.effectors.items():
@@ -306,7 +312,16 @@ class Retargeter:
         self.time += dt
         self.consecutive_failures = 0
         self.fault = None
+        if prepare_next:
+            self.prepare(dt)
         return UpdateResult(True, None, events, step.timings, step.iterations)
+
+    def prepare(self, dt: float) -> None:
+        """The next QP's state-dependent part (``SeikoQP.prepare``); never raises."""
+        try:
+            self.seiko.prepare(dt)
+        except Exception:  # noqa: BLE001 - the next update reports the problem
+            log.exception("preparing the next step failed")
 
     def _offset_absolute(self, name, command, v_lin, v_ang, dt, center_p, center_R):
         """An absolute target moved by the velocity commands received on top of it.

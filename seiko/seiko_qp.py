@@ -103,6 +103,24 @@ class _Layout:
 
 
 @dataclass
+class _Prepared:
+    """The state-dependent part of a QP (see ``SeikoQP.prepare``), valid for ``key``."""
+
+    key: tuple
+    layout: _Layout
+    E: np.ndarray
+    r0: np.ndarray
+    A: np.ndarray
+    Aw: np.ndarray
+    P: np.ndarray
+    A_eq: np.ndarray
+    b_eq: np.ndarray
+    G: np.ndarray
+    model_time: float
+    assembly_time: float
+
+
+@dataclass
 class _Block:
     """Where a group of QP rows or variables lives, for reporting the active set."""
 
@@ -159,6 +177,7 @@ class SeikoQP:
 
         self._fext = ExternalForces(self.model)
         self._layout: _Layout | None = None
+        self._prepared: _Prepared | None = None
         self._x = np.zeros(self.nv)
         self._tau_rate = np.zeros(self.nj)
         self.last_solution: QPSolution | None = None
@@ -268,8 +287,15 @@ class SeikoQP:
         ]
         return self._layout
 
-    def build(self, dt: float) -> QPProblem:
-        """The QP of the current state (also refreshes kinematics and the equilibrium terms)."""
+    def prepare(self, dt: float) -> None:
+        """The part of the next QP that depends on the state (q, λ, contact set) alone.
+
+        Kinematics, Jacobians, the equilibrium residual and its derivative, the dense cost
+        Hessian, the equalities and the torque inequalities do not depend on the targets: a
+        control loop computes them right after publishing a reference, off the path from the
+        operator's command to the next reference. ``build`` reuses them while the state is
+        unchanged and recomputes them otherwise.
+        """
         model, data, q = self.model, self.data, self.q
         nv, nj, nb = self.nv, self.nj, self.nb
         t0 = time.perf_counter()
@@ -298,50 +324,24 @@ class SeikoQP:
             else:
                 E[:, columns] = -(J[:3].T @ contact.contact_rotation)
         E_joint = E[nb:]
-        self.base_residual = r0[:nb].copy()
-        self._r0_joint = r0[nb:].copy()
-        self._E_joint = E_joint
         inv_dt = 1.0 / dt
 
         # Dense least-squares rows: momentum, free-effector poses, point orientations, torques.
+        # Their right-hand sides (the targets) are filled by build.
         A = np.zeros((layout.m_cost, n))
-        b = np.zeros(layout.m_cost)
         A[:6, :nv] = momentum_map
         row = 6
         for effector in layout.free:
-            placement = data.oMf[effector.frame_id]
-            spec = effector.spec
             A[row : row + 6, :nv] = jacobians[effector.name]
-            b[row : row + 3] = clamp_norm(effector.target_position - placement.translation, spec.clamp_position)
-            b[row + 3 : row + 6] = clamp_norm(
-                pin.log3(effector.target_rotation @ placement.rotation.T), spec.clamp_orientation
-            )
             row += 6
         for contact in layout.points:
-            placement = data.oMf[contact.frame_id]
             A[row : row + 3, :nv] = jacobians[contact.name][3:]
-            b[row : row + 3] = clamp_norm(
-                pin.log3(contact.target_rotation @ placement.rotation.T), contact.spec.clamp_orientation
-            )
             row += 3
-        b[:row] *= inv_dt
         A[row:] = E_joint
-        b[row:] = -inv_dt * self._r0_joint
         Aw = A.T * layout.cost_weights
         P = Aw @ A
-        c = -(Aw @ b)
 
-        # Diagonal terms: joint velocity, posture, wrench regularization.
-        q_joint = q[self.robot.nq_base :]
-        diagonal = layout.diagonal.copy()
-        posture_error = np.minimum(np.maximum(self.posture_target - q_joint, -self.posture_clamp), self.posture_clamp)
-        c[nb:nv] -= (self.w_posture * inv_dt) * posture_error
-        for contact, columns in zip(contacts, layout.var_slices):
-            diagonal[columns] = contact.wrench_weight
-            c[columns] -= (inv_dt * contact.wrench_weight) * (contact.wrench_target - contact.wrench)
-        P.flat[:: n + 1] += diagonal
-
-        # Equalities: contact poses, then base equilibrium.
+        # Equalities: contact poses (held where they were made), then base equilibrium.
         A_eq = np.zeros((layout.m_eq, n))
         b_eq = np.empty(layout.m_eq)
         row = 0
@@ -359,7 +359,70 @@ class SeikoQP:
         b_eq[:row] *= inv_dt
         if nb and not self.disable_equilibrium:
             A_eq[row:] = E[:nb]
-            b_eq[row:] = -inv_dt * self.base_residual
+            b_eq[row:] = -inv_dt * r0[:nb]
+
+        # Torque rows of the inequalities: |r0_j + dt·E_j x| <= τ_max.
+        G = layout.G.copy()
+        G[:nj] = dt * E_joint
+        self._prepared = _Prepared(
+            key=self._state_key(dt), layout=layout, E=E, r0=r0, A=A, Aw=Aw, P=P, A_eq=A_eq, b_eq=b_eq, G=G,
+            model_time=t1 - t0, assembly_time=time.perf_counter() - t1,
+        )
+
+    def _state_key(self, dt: float) -> tuple:
+        wrenches = [c.wrench for c in self.contacts]
+        return (dt, id(self._layout), self.q.tobytes(), np.concatenate(wrenches).tobytes() if wrenches else b"")
+
+    def build(self, dt: float) -> QPProblem:
+        """The QP of the current state and targets (``prepare`` runs first if it is stale)."""
+        prepared = self._prepared
+        layout = self._structure(dt)
+        if prepared is None or prepared.layout is not layout or prepared.key != self._state_key(dt):
+            self.prepare(dt)
+            prepared = self._prepared
+        t0 = time.perf_counter()
+        data, q = self.data, self.q
+        nv, nj, nb = self.nv, self.nj, self.nb
+        n = layout.n
+        contacts = layout.contacts
+        r0 = prepared.r0
+        self.base_residual = r0[:nb].copy()
+        self._r0_joint = r0[nb:].copy()
+        self._E_joint = prepared.E[nb:]
+        inv_dt = 1.0 / dt
+
+        # Right-hand sides of the dense rows: pose errors (norm-clamped) and torques.
+        b = np.zeros(layout.m_cost)
+        row = 6
+        for effector in layout.free:
+            placement = data.oMf[effector.frame_id]
+            spec = effector.spec
+            b[row : row + 3] = clamp_norm(effector.target_position - placement.translation, spec.clamp_position)
+            b[row + 3 : row + 6] = clamp_norm(
+                pin.log3(effector.target_rotation @ placement.rotation.T), spec.clamp_orientation
+            )
+            row += 6
+        for contact in layout.points:
+            placement = data.oMf[contact.frame_id]
+            b[row : row + 3] = clamp_norm(
+                pin.log3(contact.target_rotation @ placement.rotation.T), contact.spec.clamp_orientation
+            )
+            row += 3
+        b[:row] *= inv_dt
+        b[row:] = -inv_dt * self._r0_joint
+        c = -(prepared.Aw @ b)
+        P = prepared.P.copy()
+
+        # Diagonal terms: joint velocity, posture, wrench regularization (weights and targets
+        # change with contact switching and push mode, so they are not prepared).
+        q_joint = q[self.robot.nq_base :]
+        diagonal = layout.diagonal.copy()
+        posture_error = np.minimum(np.maximum(self.posture_target - q_joint, -self.posture_clamp), self.posture_clamp)
+        c[nb:nv] -= (self.w_posture * inv_dt) * posture_error
+        for contact, columns in zip(contacts, layout.var_slices):
+            diagonal[columns] = contact.wrench_weight
+            c[columns] -= (inv_dt * contact.wrench_weight) * (contact.wrench_target - contact.wrench)
+        P.flat[:: n + 1] += diagonal
 
         # Inequalities: next-step torques, then contact stability of the next wrench.
         if self.disable_inequalities:
@@ -368,8 +431,7 @@ class SeikoQP:
             x_lower = np.full(n, -np.inf)
             x_upper = np.full(n, np.inf)
         else:
-            G = layout.G.copy()
-            G[:nj] = dt * E_joint
+            G = prepared.G
             g_lower = layout.g_lower.copy()
             g_upper = layout.g_upper.copy()
             g_lower[:nj] -= self._r0_joint
@@ -386,9 +448,11 @@ class SeikoQP:
             x_lower[nb:nv] = np.maximum(-self.v_max, (self.q_lower - q_joint) * inv_dt)
             x_upper[nb:nv] = np.minimum(self.v_max, (self.q_upper - q_joint) * inv_dt)
         self._dt = dt
-        self._timing_model = t1 - t0
-        self._timing_assembly = time.perf_counter() - t1
-        return QPProblem(P, c, A_eq, b_eq, G, g_lower, g_upper, x_lower, x_upper)
+        self._timing_model = prepared.model_time
+        self._timing_assembly = prepared.assembly_time + time.perf_counter() - t0
+        # Timings are those of the step's own prepare; a prepare done ahead counts only once.
+        prepared.model_time = prepared.assembly_time = 0.0
+        return QPProblem(P, c, prepared.A_eq, prepared.b_eq, G, g_lower, g_upper, x_lower, x_upper)
 
     def solve(self, dt: float) -> StepResult:
         """Build and solve the QP of the current state; the state itself is not changed.

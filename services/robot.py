@@ -323,7 +323,7 @@ class RobotService:
         self.poll_wrenches(now)
 
         start = time.perf_counter()
-        result = self.retargeter.update(dt)
+        result = self.retargeter.update(dt, prepare_next=False)
         self.step_times.append(time.perf_counter() - start)
         self.solve_times.append(result.timings.solve)
         self.events.extend(result.events)
@@ -348,6 +348,8 @@ class RobotService:
         self._reference_pub.put(reference.encode())
         self.publish_delays.append(time.perf_counter() - now)
         self.published += 1
+        # Off the command-to-reference path: the next QP's kinematics and equilibrium terms.
+        self.retargeter.prepare(dt)
 
     def fault(self, message: str) -> None:
         self.fault_count += 1
