@@ -23,8 +23,9 @@ orientation of enabled points; joint torques ``E_j x = −r0_j/dt``; wrench regu
 Equalities (§3.3): enabled planes keep their 6D pose, enabled points their position (first-order
 drift correction, no clamp); base equilibrium ``E_b x = −r0_b/dt`` (floating base only).
 
-Inequalities (§3.4), all on the *next* state: ``q_lo <= q_j + dt v_j <= q_hi`` and
-``|v_j| <= v_max`` merged into box bounds; ``|λ̇| <=`` rate limits as box bounds;
+Inequalities (§3.4), all on the *next* state: ``q_lo <= q_j + dt v_j / k <= q_hi`` (``k = 10``:
+the barrier of [L], so joints slow down into their limits) and ``|v_j| <= v_max`` merged into box
+bounds; ``|λ̇| <=`` rate limits as box bounds;
 ``|r0_j + dt E_j x| <= τ_max``; contact stability ``M_c (λ_c + dt λ̇_c)`` within its cone.
 """
 
@@ -162,6 +163,10 @@ class SeikoQP:
         # no balance, torque, joint-limit or contact-stability constraint (NOT safe on a robot).
         self.disable_inequalities = False
         self.disable_equilibrium = False
+        # Joint position limits as a barrier (as in [L]): a step may cover at most this fraction
+        # of the distance left to a limit, so joints decelerate into their limits (exponentially,
+        # time constant dt / gain) instead of stopping there in one tick.
+        self.joint_limit_gain = 0.1
         self._dt = 0.0
 
         limits = robot.limits
@@ -445,8 +450,9 @@ class SeikoQP:
             # Box bounds: joint position and velocity limits on v_j, rate limits on λ̇.
             x_lower = layout.x_lower.copy()
             x_upper = layout.x_upper.copy()
-            x_lower[nb:nv] = np.maximum(-self.v_max, (self.q_lower - q_joint) * inv_dt)
-            x_upper[nb:nv] = np.minimum(self.v_max, (self.q_upper - q_joint) * inv_dt)
+            barrier = self.joint_limit_gain * inv_dt
+            x_lower[nb:nv] = np.maximum(-self.v_max, (self.q_lower - q_joint) * barrier)
+            x_upper[nb:nv] = np.minimum(self.v_max, (self.q_upper - q_joint) * barrier)
         self._dt = dt
         self._timing_model = prepared.model_time
         self._timing_assembly = prepared.assembly_time + time.perf_counter() - t0
@@ -533,7 +539,7 @@ class SeikoQP:
         for i in np.nonzero(np.abs(box[self.nb : self.nv]) > tolerance)[0]:
             upper = box[self.nb + i] > 0
             gap = (self.q_upper[i] - q_joint[i]) if upper else (q_joint[i] - self.q_lower[i])
-            kind = "position" if gap < self.v_max[i] * self._dt else "velocity"
+            kind = "position" if gap * self.joint_limit_gain < self.v_max[i] * self._dt else "velocity"
             names.append(f"{kind}/{self.robot.joint_names[i]}")
         for block in self._blocks_var[1:]:
             if np.any(np.abs(box[block.start : block.start + block.size]) > tolerance):

@@ -123,3 +123,17 @@ def test_without_the_equilibrium_constraints_the_same_command_is_infeasible(talo
         talos.update(0.002)
         violated |= not checker.check(talos.seiko.q, talos.seiko.tau, talos.contact_samples()).feasible
     assert violated
+
+
+def test_joints_slow_down_into_their_limits_instead_of_stopping_dead(talos):
+    """A reach straight up drives the shoulder into its limits: the approach is smooth."""
+    start, rotation = talos.effector_pose("left_hand")
+    talos.set_pose_target("left_hand", start + np.array([0.0, 0.0, 0.8]), rotation)
+    velocities = []
+    for _ in range(6000):
+        assert talos.update(0.002).ok
+        velocities.append(talos.seiko.v[6:].copy())
+    assert any(name.startswith("position/arm_left") for name in talos.active_constraints())
+    acceleration = np.abs(np.diff(np.array(velocities)[1000:], axis=0)) / 0.002
+    # Without the barrier the shoulder stops from 0.14 rad/s in one 2 ms tick (~70 rad/s²).
+    assert acceleration.max() < 30.0
