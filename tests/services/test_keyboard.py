@@ -11,7 +11,6 @@ import threading
 import time
 
 import fcntl
-import numpy as np
 import pytest
 import termios
 

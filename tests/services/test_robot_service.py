@@ -124,7 +124,7 @@ def test_malformed_stale_and_out_of_order_commands_are_rejected_and_the_rate_is_
         "unknown": "unknown effector 'tail'", "stale": "from alice: stale (50", "wrong kind": "expected EFFECTOR_COMMANDS",
     }
     seen: list[str] = []
-    for name, action in cases.items():
+    for action in cases.values():
         action()
         time.sleep(0.05)  # one tick consumes it
     seen += rejections(client, 0.3)
