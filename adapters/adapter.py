@@ -12,6 +12,9 @@ An adapter runs a fixed-rate loop around a *backend* (a simulated robot or hardw
 
 It declares ``alive/adapter/<id>`` and records the end-to-end latency of every operator command:
 the time from the command's send stamp to the arrival of the first reference carrying it.
+
+Simulators also take pushes: a ``Wrench`` streamed on ``sim/push/<effector>`` is applied on that
+effector while it keeps arriving (a person pushing the simulated robot, for tests and demos).
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from seiko.protocol import JointState, Keys, Kind, ProtocolError, Reference, Seq
 from seiko.rate_loop import RateLoop, percentiles
 
 log = logging.getLogger("seiko.adapter")
+
+PUSH_TIMEOUT = 0.1  # s: a push stops this long after its last message
 
 
 @dataclass
@@ -94,6 +99,8 @@ class AdapterNode:
         self._state_pub = self._declare(keys.joints_state)
         self._wrench_pubs: dict[str, zenoh.Publisher] = {}
         self._token = session.liveliness().declare_token(keys.alive("adapter", config.identity))
+        self._push_sub = session.declare_subscriber(keys.sim_push("*"), zenoh.handlers.RingChannel(64))
+        self._pushes: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
 
     def _declare(self, key: str) -> zenoh.Publisher:
         # Measurement streams (protocol QoS "joints/state", "wrench"): newest wins, no batching.
@@ -147,6 +154,7 @@ class AdapterNode:
             self.holding = True
             log.warning("no reference for %.0f ms: holding", self.config.watchdog_timeout * 1e3)
             self.backend.hold()
+        self._apply_pushes(dt)
         measurement = self.backend.step(dt)
         if not measurement.valid:
             return measurement
@@ -160,6 +168,31 @@ class AdapterNode:
                 publisher = self._wrench_pubs[name] = self._declare(self.keys.wrench(name))
             publisher.put(Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, wrench).encode())
         return measurement
+
+    def _apply_pushes(self, dt: float) -> None:
+        """Fresh pushes act for this tick only, so a stream of them is one continuous push."""
+        now = time.perf_counter()
+        while (sample := self._push_sub.try_recv()) is not None:
+            name = str(sample.key_expr).rsplit("/", 1)[-1]
+            try:
+                message = Wrench.decode(sample.payload.to_bytes())
+            except ProtocolError as error:
+                log.warning("malformed push on %s dropped: %s", name, error)
+                continue
+            if message.frame is not WrenchFrame.WORLD:
+                log.warning("push on %s dropped: pushes are given in world axes", name)
+                continue
+            self._pushes[name] = (message.wrench.copy(), now)
+        apply = getattr(self.backend, "apply_external_wrench", None)
+        for name, (wrench, arrival) in list(self._pushes.items()):
+            if now - arrival > PUSH_TIMEOUT:
+                del self._pushes[name]
+            elif apply is not None:
+                try:
+                    apply(name, wrench, dt)
+                except (KeyError, ValueError) as error:
+                    log.warning("push dropped: %s", error)
+                    del self._pushes[name]
 
     def run(self, stop: threading.Event) -> dict:
         loop = RateLoop(self.config.rate)
@@ -183,7 +216,7 @@ class AdapterNode:
         }
 
     def close(self) -> None:
-        for entity in (self._subscriber, self._state_pub, self._token, *self._wrench_pubs.values()):
+        for entity in (self._subscriber, self._push_sub, self._state_pub, self._token, *self._wrench_pubs.values()):
             try:
                 entity.undeclare()
             except Exception:  # noqa: BLE001

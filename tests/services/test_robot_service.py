@@ -70,7 +70,7 @@ def test_references_follow_commands_and_every_one_is_feasible(stack):
     references = recorder.snapshot()
     assert len(references) > 2000
     assert np.linalg.norm(hand(references[-1][1]).target_position - target) < 1e-3
-    stack.assert_feasible(references[::10], TALOS)
+    stack.assert_feasible(references, TALOS)  # every reference received
     # The adapter (kinematic) measured what it was told: its joints follow the reference.
     joints_sub.undeclare()
     assert len(joint_states) > 1000
