@@ -3,14 +3,21 @@
 ``RateLoop.wait()`` sleeps until the next deadline: ``time.sleep`` until shortly before it (the
 OS wakes threads late by tens to hundreds of microseconds), then spins — yielding the GIL on
 every turn, so that the process's other threads (Zenoh callbacks) are not held up by the spin. A tick that ends after
-its deadline is an *overrun*: it is counted, and the schedule restarts from now instead of
-firing a burst of late ticks to catch up.
+its deadline is an *overrun*: it is counted and the late tick runs at once, but instead of
+firing a burst of late ticks to catch up, the next tick goes back to the schedule's grid (the
+first grid point at least half a period away), so the loop keeps its phase. While sleeping, ``wait`` can call a ``poll`` function
+every ``poll_every`` seconds, to timestamp inputs as they arrive.
+
+``PhaseAligner`` moves the ticks, a few microseconds at a time, so that a periodic input (the
+operator's commands) arrives just before a tick instead of at a random point of the period:
+the wait for the next tick, up to a whole period, drops out of the input-to-output latency.
 """
 
 from __future__ import annotations
 
 import time
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
@@ -28,31 +35,74 @@ class RateLoop:
         self._deadline = time.perf_counter() + self.period
         self._last_start: float | None = None
 
-    def wait(self) -> float:
+    def wait(self, poll: Callable[[], None] | None = None, poll_every: float = 0.00025) -> float:
         """Block until the next tick; returns the time it starts (``perf_counter``)."""
         now = time.perf_counter()
-        if now > self._deadline:
+        late = now > self._deadline
+        if late:
             self.overruns += 1
-            self._deadline = now
         else:
-            remaining = self._deadline - now
-            if remaining > SPIN:
-                time.sleep(remaining - SPIN)
+            if poll is None:
+                if self._deadline - now > SPIN:
+                    time.sleep(self._deadline - now - SPIN)
+            else:
+                while (remaining := self._deadline - time.perf_counter()) > SPIN:
+                    time.sleep(min(poll_every, remaining - SPIN))
+                    poll()
             while time.perf_counter() < self._deadline:
                 time.sleep(0)
+            if poll is not None:
+                poll()
         start = time.perf_counter()
         if self._last_start is not None:
             self.periods.append(start - self._last_start)
         self._last_start = start
         self._deadline += self.period
+        if late:
+            missed = np.ceil((start + 0.5 * self.period - self._deadline) / self.period)
+            self._deadline += max(0.0, missed) * self.period
         self.ticks += 1
         return start
+
+    def shift(self, delta: float) -> None:
+        """Move every future tick by ``delta`` seconds (later when positive)."""
+        self._deadline += delta
 
     def jitter_p99(self) -> float:
         """p99 of |period − nominal| over the window (s)."""
         if not self.periods:
             return 0.0
         return float(np.percentile(np.abs(np.asarray(self.periods) - self.period), 99))
+
+
+class PhaseAligner:
+    """Locks a loop's tick phase to a periodic input.
+
+    ``observe(lead)`` takes, for each input, ``lead`` = the time from its arrival to the tick
+    that consumed it (in [0, period)). The aim is ``lead = margin``: the input arrives just
+    before a tick. The phase error ``lead − margin``, wrapped into (−period/2, period/2] (the
+    nearest tick is the one to aim at), is low-passed; ``shift()`` returns how much to move the
+    ticks this time, at most ``max_shift`` — so that the period changes by microseconds, not by
+    a jump — and counts the move as done. An input whose period is not a multiple of the loop's
+    has no fixed phase: the shifts then average out and stay bounded.
+    """
+
+    def __init__(self, period: float, margin: float = 0.0002, gain: float = 0.3, max_shift: float = 0.00002) -> None:
+        self.period, self.margin, self.gain, self.max_shift = period, margin, gain, max_shift
+        self.error: float | None = None
+
+    def observe(self, lead: float) -> None:
+        error = (lead - self.margin + self.period / 2) % self.period - self.period / 2
+        self.error = error if self.error is None else (1.0 - self.gain) * self.error + self.gain * error
+
+    def shift(self) -> float:
+        """Seconds to move the next ticks by (negative: earlier)."""
+        if self.error is None:
+            return 0.0
+        step = float(np.clip(-self.error, -self.max_shift, self.max_shift))
+        # Moving the ticks later by ``step`` makes every lead ``step`` longer.
+        self.error += step
+        return step
 
 
 def percentiles(samples, quantiles=(50, 99)) -> list[float]:

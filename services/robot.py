@@ -54,7 +54,7 @@ from seiko.protocol import (
     encode_info,
     peek_header,
 )
-from seiko.rate_loop import RateLoop, percentiles
+from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
 from seiko.retargeter import ContactAction, Retargeter
 from services import session as zsession
 
@@ -88,6 +88,7 @@ class RobotConfig:
     dt_ahead: float = 0.006  # s
     summary_path: str | None = None
     plain_ik: bool = False  # UNSAFE baseline: no feasibility constraints and no check
+    align_to_commands: bool = True  # lock the tick phase to the operator's command stream
     admittance: bool = True  # measured wrenches on free effectors move them (seiko.admittance)
     wrench_timeout: float = 0.1  # s after which a measured wrench no longer acts
 
@@ -165,6 +166,7 @@ class RobotService:
         self.last_command_time = -np.inf  # perf_counter of the newest accepted command
         self.frozen = True
         self.last_feasible: Reference | None = None
+        self._tick_start = time.perf_counter()
         self.published = 0
         self.step_times: deque[float] = deque(maxlen=200_000)
         self.command_ages: deque[float] = deque(maxlen=200_000)  # s from send stamp to the tick applying it
@@ -173,6 +175,8 @@ class RobotService:
         self.worst = {"base_residual": 0.0, "torque_ratio": 0.0, "friction_ratio": 0.0, "cop_ratio": 0.0}
         self.infeasible = 0
         self.loop = RateLoop(config.rate)
+        self.aligner = PhaseAligner(1.0 / config.rate)
+        self._arrived: list[tuple[bytes, float]] = []  # effector commands seen while waiting, with arrival time
 
         s, k = session, self.keys
         self._effector_sub = s.declare_subscriber(k.cmd_effectors, zenoh.handlers.RingChannel(64))
@@ -283,7 +287,9 @@ class RobotService:
         self.loop = RateLoop(self.config.rate)
         log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
         while not stop.is_set():
-            self.loop.wait()
+            self._tick_start = self.loop.wait(poll=self._collect_commands if self.config.align_to_commands else None)
+            if self.config.align_to_commands:
+                self.loop.shift(self.aligner.shift())
             try:
                 self.tick(dt)
             except Exception as error:  # noqa: BLE001 - the loop must never die
@@ -415,18 +421,25 @@ class RobotService:
             return None
         return header
 
+    def _collect_commands(self) -> None:
+        """While waiting for the tick: note when effector commands arrive (for phase alignment)."""
+        now = time.perf_counter()
+        while (sample := self._effector_sub.try_recv()) is not None:
+            self._arrived.append((sample.payload.to_bytes(), now))
+
     def poll_effector_commands(self) -> EffectorCommands | None:
         """The newest valid effector command that arrived since the last tick, if any."""
-        newest, newest_seq = None, -1
-        while (sample := self._effector_sub.try_recv()) is not None:
-            payload = sample.payload.to_bytes()
+        self._collect_commands()
+        arrived, self._arrived = self._arrived, []
+        newest, newest_seq, newest_arrival = None, -1, 0.0
+        for payload, arrival in arrived:
             header = self._accept_header(payload, "cmd/effectors", Kind.EFFECTOR_COMMANDS)
             if header is None:
                 continue
             if header.seq <= newest_seq:
                 self.reject(f"cmd/effectors from {header.sender}: out of order (seq {header.seq} after {newest_seq})")
                 continue
-            newest, newest_seq = payload, header.seq
+            newest, newest_seq, newest_arrival = payload, header.seq, arrival
         if newest is None:
             return None
         try:
@@ -441,6 +454,7 @@ class RobotService:
         self.last_seq[(message.header.sender, "cmd/effectors")] = message.header.seq
         self.last_command = message
         self.last_command_time = time.perf_counter()
+        self.aligner.observe(max(0.0, self._tick_start - newest_arrival))
         return message
 
     def poll_contacts(self) -> None:
@@ -592,6 +606,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plain-ik", action="store_true",
                         help="UNSAFE comparison baseline: drop every feasibility constraint and check")
     parser.add_argument("--no-admittance", action="store_true", help="ignore measured wrenches on free effectors")
+    parser.add_argument("--no-phase-alignment", action="store_true",
+                        help="keep the tick phase fixed instead of aligning it to the operator's commands")
     zsession.add_arguments(parser, robot_side=True)
 
 
@@ -600,6 +616,7 @@ def main(args: argparse.Namespace) -> int:
         preset=args.preset, robot_id=args.robot_id, rate=args.rate, init_timeout=args.init_timeout,
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
         solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
+        align_to_commands=not args.no_phase_alignment,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -1,0 +1,64 @@
+"""The fixed-rate loop and the phase alignment of its ticks to a periodic input."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from seiko.rate_loop import PhaseAligner, RateLoop
+
+PERIOD = 0.002
+
+
+def test_an_input_at_a_fixed_phase_ends_up_just_before_a_tick():
+    aligner = PhaseAligner(PERIOD, margin=0.0002, max_shift=0.00002)
+    phase = 0.0  # the ticks' offset, moved by the aligner
+    arrival_phase = 0.0007  # inputs arrive 0.7 ms after a tick: they wait 1.3 ms
+    leads, shifts = [], []
+    for tick in range(2000):
+        if tick % 5 == 0:  # a 100 Hz input on a 500 Hz loop
+            lead = (phase - arrival_phase) % PERIOD
+            aligner.observe(lead)
+            leads.append(lead)
+        step = aligner.shift()
+        shifts.append(step)
+        phase += step
+    assert abs(leads[0] - 0.0013) < 1e-9
+    assert abs(leads[-1] - 0.0002) < 2e-5  # locked: it waits only the margin
+    assert max(abs(s) for s in shifts) <= 0.00002 + 1e-12  # never more than 20 µs per tick
+
+
+def test_an_input_without_a_fixed_phase_keeps_the_shifts_bounded():
+    aligner = PhaseAligner(PERIOD)
+    rng = np.random.default_rng(0)
+    total = 0.0
+    for tick in range(5000):
+        if tick % 3 == 0:
+            aligner.observe(rng.uniform(0, PERIOD))
+        step = aligner.shift()
+        assert abs(step) <= aligner.max_shift + 1e-12
+        total += step
+    assert abs(total) < 5000 * aligner.max_shift
+
+
+def test_the_loop_keeps_its_rate_and_counts_overruns_without_losing_its_grid():
+    loop = RateLoop(500)
+    starts = [loop.wait() for _ in range(50)]
+    assert abs(np.median(np.diff(starts)) - PERIOD) < 2e-4
+    grid = loop._deadline
+    time.sleep(0.0071)  # a tick that takes 3.5 periods
+    late = loop.wait()
+    assert loop.overruns == 1
+    after = loop.wait()
+    # Back on the grid: the next start is a whole number of periods after the old deadline.
+    periods = (after - grid) / PERIOD
+    assert abs(periods - round(periods)) < 0.1 and after - late >= 0.5 * PERIOD - 2e-4
+
+
+def test_wait_polls_while_it_sleeps():
+    loop = RateLoop(100)
+    calls = []
+    loop.wait(poll=lambda: calls.append(time.perf_counter()), poll_every=0.001)
+    loop.wait(poll=lambda: calls.append(time.perf_counter()), poll_every=0.001)
+    assert len(calls) >= 5  # about every millisecond of a 10 ms period
