@@ -81,6 +81,27 @@ class FeasibilityReport:
         return "feasible" if self.feasible else "; ".join(self.violations)
 
 
+@dataclass
+class WorstMargins:
+    """The worst value of each margin over a run of reports (a run's summary)."""
+
+    base_residual: float = 0.0
+    torque_ratio: float = 0.0
+    friction_ratio: float = 0.0
+    cop_ratio: float = 0.0
+    position_margin: float = np.inf  # rad, the smallest
+    contact_drift: float = 0.0  # m
+
+    def add(self, report: FeasibilityReport) -> None:
+        self.base_residual = max(self.base_residual, report.base_residual)
+        self.torque_ratio = max(self.torque_ratio, report.max_torque_ratio)
+        self.position_margin = min(self.position_margin, report.min_position_margin)
+        for contact in report.contacts:
+            self.friction_ratio = max(self.friction_ratio, contact.friction_ratio)
+            self.cop_ratio = max(self.cop_ratio, contact.cop_ratio)
+            self.contact_drift = max(self.contact_drift, contact.position_drift)
+
+
 class FeasibilityChecker:
     """Checks references of one robot; keeps its own Pinocchio data."""
 

@@ -20,8 +20,8 @@ import numpy as np
 import pinocchio as pin
 
 from seiko.bimanual import BimanualQP
-from seiko.feasibility import ContactSample, FeasibilityChecker
-from seiko.preset import Preset, load_preset
+from seiko.feasibility import ContactSample, FeasibilityChecker, WorstMargins
+from seiko.preset import EffectorSpec, Preset, load_preset
 from seiko.retargeter import Retargeter, rotation_from_wxyz
 from seiko.scenario import ContactEvent, PoseEvent, Scenario, WrenchEvent
 from seiko.solvers import DEFAULT_SOLVER
@@ -75,6 +75,41 @@ class RunLog:
     summary: RunSummary
 
 
+def _effector_meta(spec: EffectorSpec) -> dict:
+    return {
+        "frame": spec.frame,
+        "contact": spec.contact,
+        "mu": spec.friction,
+        "cop_half_size": list(spec.cop_half_size) if spec.is_plane else None,
+        "normal_force": list(spec.normal_force),
+    }
+
+
+def _summary(
+    arrays: dict[str, np.ndarray], failed: int, infeasible: int, worst: WorstMargins, residual: float,
+    errors: dict[str, float], events: list[tuple[float, str]],
+) -> RunSummary:
+    n = arrays["t"].shape[0]
+    step_times, solve_times = arrays["step_time"], arrays["solve_time"]
+    return RunSummary(
+        steps=n,
+        failed_steps=failed,
+        infeasible_steps=infeasible,
+        step_time_p50=float(np.median(step_times)) if n else 0.0,
+        step_time_p99=float(np.percentile(step_times, 99)) if n else 0.0,
+        solve_time_p50=float(np.median(solve_times)) if n else 0.0,
+        solve_time_p99=float(np.percentile(solve_times, 99)) if n else 0.0,
+        max_torque_ratio=worst.torque_ratio,
+        max_base_residual=residual,
+        max_friction_ratio=worst.friction_ratio,
+        max_cop_ratio=worst.cop_ratio,
+        min_position_margin=float(worst.position_margin),
+        max_contact_drift=worst.contact_drift,
+        target_errors=errors,
+        events=events,
+    )
+
+
 def robot_meta(retargeter: Retargeter) -> dict:
     """What a log reader needs to interpret the arrays without the preset."""
     robot, preset = retargeter.robot, retargeter.preset
@@ -84,16 +119,7 @@ def robot_meta(retargeter: Retargeter) -> dict:
         "urdf": str(robot.urdf_path),
         "root_joint": "free_flyer" if robot.floating_base else "fixed",
         "joint_names": robot.joint_names,
-        "effectors": {
-            e.name: {
-                "frame": e.frame,
-                "contact": e.contact,
-                "mu": e.friction,
-                "cop_half_size": list(e.cop_half_size) if e.is_plane else None,
-                "normal_force": list(e.normal_force),
-            }
-            for e in preset.effectors
-        },
+        "effectors": {e.name: _effector_meta(e) for e in preset.effectors},
         "limits": limits.as_dict(),
     }
 
@@ -128,7 +154,7 @@ def run_scenario(
     pushes: dict[str, float] = {}  # effector -> time its external wrench ends
     log_events: list[tuple[float, str]] = []
     failed = infeasible = 0
-    worst = {"torque": 0.0, "base": 0.0, "friction": 0.0, "cop": 0.0, "margin": np.inf, "drift": 0.0}
+    worst = WorstMargins()
     for k in range(n):
         while events and events[0].t <= retargeter.time + 1e-9:
             event = events.pop(0)
@@ -155,13 +181,7 @@ def run_scenario(
         if not report.feasible:
             infeasible += 1
             log_events.append((retargeter.time, "INFEASIBLE: " + report.summary()))
-        worst["torque"] = max(worst["torque"], report.max_torque_ratio)
-        worst["base"] = max(worst["base"], report.base_residual)
-        worst["margin"] = min(worst["margin"], report.min_position_margin)
-        for c in report.contacts:
-            worst["friction"] = max(worst["friction"], c.friction_ratio)
-            worst["cop"] = max(worst["cop"], c.cop_ratio)
-            worst["drift"] = max(worst["drift"], c.position_drift)
+        worst.add(report)
         reference = retargeter.reference()
         arrays["t"][k] = reference.time
         arrays["q"][k] = reference.q
@@ -175,24 +195,7 @@ def run_scenario(
     errors = {}
     for name, (position, _) in commanded.items():
         errors[name] = float(np.linalg.norm(retargeter.effector_pose(name)[0] - position))
-    step_times, solve_times = arrays["step_time"], arrays["solve_time"]
-    summary = RunSummary(
-        steps=n,
-        failed_steps=failed,
-        infeasible_steps=infeasible,
-        step_time_p50=float(np.median(step_times)) if n else 0.0,
-        step_time_p99=float(np.percentile(step_times, 99)) if n else 0.0,
-        solve_time_p50=float(np.median(solve_times)) if n else 0.0,
-        solve_time_p99=float(np.percentile(solve_times, 99)) if n else 0.0,
-        max_torque_ratio=worst["torque"],
-        max_base_residual=worst["base"],
-        max_friction_ratio=worst["friction"],
-        max_cop_ratio=worst["cop"],
-        min_position_margin=float(worst["margin"]),
-        max_contact_drift=worst["drift"],
-        target_errors=errors,
-        events=log_events,
-    )
+    summary = _summary(arrays, failed, infeasible, worst, worst.base_residual, errors, log_events)
     arrays["meta"] = np.array(json.dumps(robot_meta(retargeter)))
     return RunLog(arrays, summary)
 
@@ -244,7 +247,7 @@ def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFA
     log_events: list[tuple[float, str]] = []
     commanded = None
     failed = infeasible = 0
-    worst = {"torque": 0.0, "friction": 0.0, "cop": 0.0, "margin": np.inf}
+    worst = WorstMargins()
     for k in range(n):
         while events and events[0].t <= qp.time + 1e-9:
             event = events.pop(0)
@@ -269,11 +272,7 @@ def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFA
         if not report.feasible:
             infeasible += 1
             log_events.append((qp.time, "INFEASIBLE: " + report.summary()))
-        worst["torque"] = max(worst["torque"], report.max_torque_ratio)
-        worst["margin"] = min(worst["margin"], report.min_position_margin)
-        for c in report.contacts:
-            worst["friction"] = max(worst["friction"], c.friction_ratio)
-            worst["cop"] = max(worst["cop"], c.cop_ratio)
+        worst.add(report)
         arrays["t"][k], arrays["q"][k], arrays["tau"][k] = qp.time, qp.q, qp.tau
         arrays["object__pose"][k] = np.concatenate((qp.object_position, pin.Quaternion(qp.object_rotation).coeffs()))
         arrays["object__target"][k] = np.concatenate((qp.target_position, pin.Quaternion(qp.target_rotation).coeffs()))
@@ -284,21 +283,13 @@ def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFA
             target = world_target * qp.hand_in_object[i]
             arrays[f"target__{name}"][k] = np.concatenate((target.translation, pin.Quaternion(target.rotation).coeffs()))
     errors = {OBJECT: float(np.linalg.norm(qp.object_position - commanded))} if commanded is not None else {}
-    step_times, solve_times = arrays["step_time"], arrays["solve_time"]
-    summary = RunSummary(
-        steps=n, failed_steps=failed, infeasible_steps=infeasible,
-        step_time_p50=float(np.median(step_times)), step_time_p99=float(np.percentile(step_times, 99)),
-        solve_time_p50=float(np.median(solve_times)), solve_time_p99=float(np.percentile(solve_times, 99)),
-        max_torque_ratio=worst["torque"], max_base_residual=float(np.max(arrays["object__equilibrium_error"])),
-        max_friction_ratio=worst["friction"], max_cop_ratio=worst["cop"], min_position_margin=float(worst["margin"]),
-        max_contact_drift=0.0, target_errors=errors, events=log_events,
-    )
+    # The object's equilibrium is the bimanual counterpart of the base's (fixed base: 0).
+    residual = float(np.max(arrays["object__equilibrium_error"])) if n else 0.0
+    summary = _summary(arrays, failed, infeasible, worst, residual, errors, log_events)
     meta = {
         "preset": preset.name, "urdf": "composed", "root_joint": "fixed", "joint_names": robot.joint_names,
         "object_mass": qp.object_mass,
-        "effectors": {h.name: {"frame": h.spec.frame, "contact": h.spec.contact, "mu": h.spec.friction,
-                               "cop_half_size": list(h.spec.cop_half_size), "normal_force": list(h.spec.normal_force)}
-                      for h in qp.hands},
+        "effectors": {h.name: _effector_meta(h.spec) for h in qp.hands},
         "limits": robot.limits.as_dict(),
     }
     arrays["meta"] = np.array(json.dumps(meta))

@@ -15,13 +15,11 @@ import json
 import sys
 import tempfile
 import time
-from importlib import resources
 from pathlib import Path
 
 from seiko.scenario import load_scenario
-from services.launch import free_port, spawn, stop, tail
+from services.launch import DEFAULT_SCENARIO, free_port, resolve_scenario, spawn, stop, tail
 
-DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
 ADAPTER_RATE = "500"  # Hz: one tick per reference; the physics substeps at 2 kHz
 
 
@@ -30,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    scenario_path = Path(args.scenario) if args.scenario else Path(str(resources.files("seiko") / "scenarios" / DEFAULT_SCENARIO))
+    scenario_path = resolve_scenario(args.scenario)
     scenario = load_scenario(scenario_path)
     workdir = Path(tempfile.mkdtemp(prefix="seiko-compare-"))
     print(f"seiko compare: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), logs in {workdir}")

@@ -16,14 +16,12 @@ import subprocess
 import sys
 import tempfile
 import time
-from importlib import resources
 from pathlib import Path
 
 from adapters.sim.balance import balance_rows
 from seiko.scenario import load_scenario
-from services.launch import free_port, spawn, stop, tail
+from services.launch import DEFAULT_SCENARIO, free_port, resolve_scenario, spawn, stop, tail
 
-DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    scenario_path = Path(args.scenario) if args.scenario else Path(str(resources.files("seiko") / "scenarios" / DEFAULT_SCENARIO))
+    scenario_path = resolve_scenario(args.scenario)
     scenario = load_scenario(scenario_path)
     port = args.port or free_port()
     endpoint = f"tcp/127.0.0.1:{port}"

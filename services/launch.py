@@ -7,7 +7,15 @@ import signal
 import socket
 import subprocess
 import sys
+from importlib import resources
 from pathlib import Path
+
+DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
+
+
+def resolve_scenario(given: str | None) -> Path:
+    """The scenario file given, else the shipped demo script."""
+    return Path(given) if given else Path(str(resources.files("seiko") / "scenarios" / DEFAULT_SCENARIO))
 
 
 def free_port() -> int:

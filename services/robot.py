@@ -29,7 +29,7 @@ import pinocchio as pin
 import zenoh
 
 from seiko.contact import ContactPhase
-from seiko.feasibility import FeasibilityChecker
+from seiko.feasibility import FeasibilityChecker, WorstMargins
 from seiko.preset import Preset, load_preset
 from seiko.protocol import (
     ContactActionCode,
@@ -172,7 +172,7 @@ class RobotService:
         self.command_ages: deque[float] = deque(maxlen=200_000)  # s from send stamp to the tick applying it
         self.publish_delays: deque[float] = deque(maxlen=200_000)  # s from tick start to reference put
         self.solve_times: deque[float] = deque(maxlen=200_000)
-        self.worst = {"base_residual": 0.0, "torque_ratio": 0.0, "friction_ratio": 0.0, "cop_ratio": 0.0}
+        self.worst = WorstMargins()
         self.infeasible = 0
         self.loop = RateLoop(config.rate)
         self.aligner = PhaseAligner(1.0 / config.rate)
@@ -343,11 +343,7 @@ class RobotService:
             self.fault("feasibility check failed: " + report.summary())
             self.publish_held()
             return
-        self.worst["base_residual"] = max(self.worst["base_residual"], report.base_residual)
-        self.worst["torque_ratio"] = max(self.worst["torque_ratio"], report.max_torque_ratio)
-        for c in report.contacts:
-            self.worst["friction_ratio"] = max(self.worst["friction_ratio"], c.friction_ratio)
-            self.worst["cop_ratio"] = max(self.worst["cop_ratio"], c.cop_ratio)
+        self.worst.add(report)
         self.state = "frozen" if self.frozen else "running"
         reference = self.make_reference()
         self.last_feasible = reference
@@ -581,7 +577,9 @@ class RobotService:
             "solve_time_us": [solve50 * 1e6, solve99 * 1e6],
             "period_jitter_p99_us": self.loop.jitter_p99() * 1e6,
             "period_us": [float(np.median(periods) * 1e6) if periods.size else 0.0],
-            "worst": self.worst,
+            "worst": {
+                key: getattr(self.worst, key) for key in ("base_residual", "torque_ratio", "friction_ratio", "cop_ratio")
+            },
         }
 
     def close(self) -> None:
