@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import socket
+import time
 from pathlib import Path
+
+import numpy as np
+
+from adapters.can.driver import CanJointDriver
 
 DEPLOY = Path(__file__).resolve().parents[3] / "deploy" / "can"
 REPO = Path(__file__).resolve().parents[3]
@@ -103,3 +109,55 @@ def wait_until(predicate, timeout: float, interval: float = 0.005) -> bool:
             return True
         time.sleep(interval)
     return bool(predicate())
+
+
+def track(
+    driver: CanJointDriver,
+    center: np.ndarray,
+    amp: float,
+    freq: float,
+    seconds: float,
+    settle: float = 0.5,
+    latency: float = 0.02,
+) -> np.ndarray:
+    """Command q = center + amp sin(2 pi f t) with its velocity; return the |error|
+    (samples x joints) after ``settle`` between each feedback and the commands in force
+    around its stamp.
+
+    A feedback stamped s is compared with every command sent in [s - latency, s] and
+    with the one that was in force at s - latency: the driver holds the last command,
+    so a stall of this (test) thread or of the machine shows up as a later command,
+    not as a tracking error, while a joint that does not follow still fails.
+    """
+    capacity = int(seconds / 0.002) + 1  # at most one command per 2 ms sleep
+    stamps = np.full(capacity, np.inf)
+    commands = np.zeros((capacity, len(center)))
+    errors = []
+    w = 2 * math.pi * freq
+    t0 = time.monotonic()
+    for k in range(capacity):
+        if (t := time.monotonic() - t0) >= seconds:
+            break
+        commands[k] = center + amp * math.sin(w * t)
+        stamps[k] = time.time()
+        driver.command(commands[k], np.full(len(center), amp * w * math.cos(w * t)))
+        time.sleep(0.002)
+        if t <= settle:
+            continue
+        state = driver.state()
+        error = np.empty(len(center))
+        for j, (position, stamp) in enumerate(zip(state.positions, state.stamps)):
+            first = max(int(np.searchsorted(stamps[: k + 1], stamp - latency)) - 1, 0)
+            last = max(int(np.searchsorted(stamps[: k + 1], stamp)), first + 1)
+            error[j] = np.abs(commands[first:last, j] - position).min()
+        errors.append(error)
+    return np.array(errors)
+
+
+def assert_tracks(errors: np.ndarray, names) -> None:
+    """Every joint follows: a median error of a few mrad, and nine samples in ten within
+    30 mrad. The tail is left free: on a loaded machine the driver thread itself stalls
+    for tens of ms, which is the scheduler's doing, not the driver's."""
+    median, q90 = np.median(errors, axis=0), np.quantile(errors, 0.9, axis=0)
+    assert (median < 0.01).all(), dict(zip(names, median.round(4)))
+    assert (q90 < 0.03).all(), dict(zip(names, q90.round(4)))

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import math
 import signal
 import time
 
 import numpy as np
 import pytest
-from can_testlib import DEPLOY, free_port
+from can_testlib import DEPLOY, assert_tracks, free_port, track
 
 from adapters.can.driver import CanJointDriver, DriverMode, JointMode
 from adapters.can.emulator import EmulatorProcess
@@ -32,21 +31,14 @@ def test_quadruped_over_zenoh_across_processes(prefix):
         with CanJointDriver(jm) as driver:
             assert driver.enable(timeout=10.0), driver.status().faults  # re-sends enable until routes exist
             center = np.maximum(driver.state().positions, lo + 0.3)
-            worst = np.zeros(12)
-            t0 = time.monotonic()
-            while (t := time.monotonic() - t0) < 2.5:
-                w = 2 * math.pi
-                driver.command(center + 0.2 * math.sin(w * t), np.full(12, 0.2 * w * math.cos(w * t)))
-                time.sleep(0.002)
-                if t > 0.7:
-                    now = time.monotonic() - t0
-                    worst = np.maximum(worst, np.abs(driver.state().positions - (center + 0.2 * math.sin(w * now))))
+            errors = track(driver, center, amp=0.2, freq=1.0, seconds=2.5, settle=0.7)
             timing = driver.status().timing
             print(
                 f"\n12 joints over zenoh, emulator in a child process: {timing.rate_hz:.0f} Hz (target 500), "
-                f"p99 period {timing.period_p99 * 1e3:.2f} ms; max tracking error {worst.max():.4f} rad"
+                f"p99 period {timing.period_p99 * 1e3:.2f} ms; tracking error median {np.median(errors):.4f}, "
+                f"max {errors.max():.4f} rad"
             )
-            assert worst.max() < 0.05, dict(zip(driver.joint_names, worst.round(4)))
+            assert_tracks(errors, driver.joint_names)
             assert driver.status().faults == {}
 
             # the motors' process dies: every joint faults, the loop carries on

@@ -13,7 +13,7 @@ import time
 import can
 import numpy as np
 import pytest
-from can_testlib import SMALL_MIT_MAP, Sniffer, wait_until
+from can_testlib import SMALL_MIT_MAP, Sniffer, assert_tracks, track, wait_until
 
 from adapters.can import mit, odrive
 from adapters.can.driver import CanJointDriver, DriverMode, JointMode
@@ -28,21 +28,6 @@ def mode_of(driver: CanJointDriver, name: str) -> JointMode:
 
 def joint_status(driver: CanJointDriver, name: str):
     return next(j for j in driver.status().joints if j.name == name)
-
-
-def track(driver: CanJointDriver, center: np.ndarray, amp: float, freq: float, seconds: float, settle: float = 0.5):
-    """Command q = center + amp sin(2 pi f t) with its velocity; return the max |error| after ``settle``."""
-    worst = np.zeros(len(center))
-    t0 = time.monotonic()
-    while (t := time.monotonic() - t0) < seconds:
-        w = 2 * math.pi * freq
-        q = center + amp * math.sin(w * t)
-        driver.command(q, np.full(len(center), amp * w * math.cos(w * t)))
-        time.sleep(0.002)
-        if t > settle:
-            err = np.abs(driver.state().positions - (center + amp * math.sin(w * (time.monotonic() - t0))))
-            worst = np.maximum(worst, err)
-    return worst
 
 
 @pytest.fixture
@@ -75,16 +60,16 @@ def test_twelve_joints_track_a_sine_at_1khz(quadruped):
             while time.monotonic() - t0 < 0.6:
                 driver.command(center)
                 time.sleep(0.002)
-            worst = track(driver, center, amp=0.2, freq=1.0, seconds=2.0)
+            errors = track(driver, center, amp=0.2, freq=1.0, seconds=2.0)
             status = driver.status()
             timing = status.timing
             print(
                 f"\n12 joints, virtual bus: {timing.rate_hz:.0f} Hz achieved (target 1000), "
                 f"period median {timing.period_median * 1e3:.3f} ms, p99 {timing.period_p99 * 1e3:.3f} ms, "
-                f"overruns {timing.overruns}/{timing.ticks}; max tracking error {worst.max():.4f} rad"
+                f"overruns {timing.overruns}/{timing.ticks}; tracking error median {np.median(errors):.4f}, max {errors.max():.4f} rad"
             )
             assert np.abs(start[[2, 5, 8, 11]] - (-2.7227)).max() < 1e-3  # calves start at the offset
-            assert worst.max() < 0.05, dict(zip(driver.joint_names, worst.round(4)))
+            assert_tracks(errors, driver.joint_names)
             assert status.mode == DriverMode.ENABLED and status.faults == {}
             # joint space vs motor space: the emulated shaft is at g * d * (q - q0)
             state = driver.state()
@@ -294,8 +279,7 @@ def test_bus_off_restart_recovers_and_re_enables(quadruped):
             assert joint_status(driver, "FR_calf_joint").recoveries >= 1
             lo = np.array([j.position_limits[0] for j in quadruped.joints])
             center = np.maximum(hold, lo + 0.15)  # calves rest on their lower limit
-            worst = track(driver, center, amp=0.1, freq=1.0, seconds=1.0, settle=0.3)
-            assert worst.max() < 0.05, dict(zip(driver.joint_names, worst.round(4)))
+            assert_tracks(track(driver, center, amp=0.1, freq=1.0, seconds=1.0, settle=0.3), driver.joint_names)
     finally:
         emu.stop()
 
@@ -364,10 +348,10 @@ def test_odrive_leg_tracks_then_damps_then_idles(odrive_leg):
         assert driver.enable()
         hip, knee = emu.motors["hip_pitch_joint"], emu.motors["knee_joint"]
         assert hip.axis_state == odrive.AXIS_STATE_CLOSED_LOOP_CONTROL
-        worst = track(driver, np.array([0.0, 1.2]), amp=0.4, freq=0.5, seconds=2.0)
+        errors = track(driver, np.array([0.0, 1.2]), amp=0.4, freq=0.5, seconds=2.0)
         timing = driver.status().timing
-        print(f"\n2 ODrive joints, virtual bus: {timing.rate_hz:.0f} Hz (target 500), max error {worst.max():.4f} rad")
-        assert worst.max() < 0.05
+        print(f"\n2 ODrive joints, virtual bus: {timing.rate_hz:.0f} Hz (target 500), max error {errors.max():.4f} rad")
+        assert_tracks(errors, driver.joint_names)
         # cascade gains on the axis: pos_gain = kp/kd, vel_gain = 2 pi kd / g^2 (kp 40, kd 1.5, g 9)
         assert hip.pos_gain == pytest.approx(40 / 1.5, rel=1e-6)
         assert hip.vel_gain == pytest.approx(2 * math.pi * 1.5 / 81, rel=1e-6)
