@@ -238,18 +238,20 @@ class Retargeter:
         return reason
 
     def freeze(self) -> None:
-        """Hold every free effector where it is now (the operator is gone or silent).
+        """Hold every free effector's target where it is now (the operator is gone or silent).
 
-        Targets become the current effector poses, velocity commands are dropped; the filters
-        bring the motion to rest smoothly.
+        The target SEIKO tracks becomes the command; velocity commands and external wrenches
+        are dropped; the filters bring a moving target to rest smoothly. The target, not the
+        effector pose: at a feasibility boundary, or where the posture task pulls against the
+        target, the two differ, and holding the pose would release that trade-off and move
+        the robot on its own (the demo's base rose 7 mm).
         """
         for name, effector in self.seiko.effectors.items():
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
             self.external_wrenches[name] = np.zeros(6)
             self.switching.set_normal_force_velocity(name, 0.0)
             if not effector.enabled:
-                position, rotation = self.seiko.effector_pose(name)
-                self.commands[name] = PoseCommand(position, rotation)
+                self.commands[name] = PoseCommand(effector.target_position.copy(), effector.target_rotation.copy())
                 self.offsets[name] = (np.zeros(3), np.eye(3))
 
     def set_normal_force_velocity(self, name: str, velocity: float) -> None:

@@ -45,6 +45,7 @@ class BalanceMonitor:
     base_tilt_error: float = 0.0  # deg
     fall_time: float | None = None
     slip: dict[str, float] = field(default_factory=dict)
+    slip_time: dict[str, float] = field(default_factory=dict)  # s: when each worst slip was measured
     _anchors: dict[str, _Anchor] = field(default_factory=dict)
 
     def update(
@@ -78,7 +79,9 @@ class BalanceMonitor:
                 continue
             moved = position - anchor.position
             tangential = moved - anchor.normal * float(moved @ anchor.normal)
-            self.slip[name] = max(self.slip[name], float(np.linalg.norm(tangential)))
+            slip = float(np.linalg.norm(tangential))
+            if slip > self.slip[name]:
+                self.slip[name], self.slip_time[name] = slip, time
 
     @property
     def fell(self) -> bool:
@@ -98,6 +101,7 @@ class BalanceMonitor:
             "base_height_error_max": self.base_height_error,
             "base_tilt_error_max_deg": self.base_tilt_error,
             "slip_max": dict(self.slip),
+            "slip_max_time": dict(self.slip_time),
             "limits": {"base_height": self.limits.base_height, "slip": self.limits.slip},
         }
 

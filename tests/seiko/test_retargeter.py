@@ -86,3 +86,25 @@ def test_reset_from_measured_joints_clamps_them_into_the_limits(talos_preset, ta
     assert retargeter.seiko.q[7 + i] == talos_robot.limits.position_upper[i]
     with pytest.raises(ValueError):
         retargeter.reset(joints[:-1])
+
+
+def test_freezing_holds_a_robot_resting_on_a_feasibility_boundary_still(talos):
+    """The hand rests where balance and torque limits stop a reach 1 m beyond it, short of its
+    target: freezing holds that target, so nothing moves (holding the hand's pose instead would
+    release the pull and let the posture task move the robot on its own)."""
+    start, _ = talos.effector_pose("left_hand")
+    talos.set_pose_target("left_hand", start + np.array([0.0, 0.8, 0.6]))
+    resting = talos.seiko.q.copy()
+    for _ in range(40):  # until it has come to rest (about 15 s)
+        for _ in range(int(0.5 / DT)):
+            assert talos.update(DT).ok
+        moved, resting = np.abs(talos.seiko.q - resting).max(), talos.seiko.q.copy()
+        if moved < 1e-5:
+            break
+    assert moved < 1e-5
+    hand, _ = talos.effector_pose("left_hand")
+    assert np.linalg.norm(talos.seiko.effectors["left_hand"].target_position - hand) > 0.02  # short of its target (clamped near it)
+    talos.freeze()
+    for _ in range(int(1.5 / DT)):
+        assert talos.update(DT).ok
+    assert np.abs(talos.seiko.q - resting).max() < 1e-4
