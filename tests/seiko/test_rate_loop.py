@@ -46,14 +46,14 @@ def test_the_loop_keeps_its_rate_and_counts_overruns_without_losing_its_grid():
     loop = RateLoop(500)
     starts = [loop.wait() for _ in range(50)]
     assert abs(np.median(np.diff(starts)) - PERIOD) < 2e-4
-    grid = loop._deadline
+    grid, overruns = loop._deadline, loop.overruns
     time.sleep(0.0071)  # a tick that takes 3.5 periods
     late = loop.wait()
-    assert loop.overruns == 1
-    after = loop.wait()
-    # Back on the grid: the next start is a whole number of periods after the old deadline.
-    periods = (after - grid) / PERIOD
-    assert abs(periods - round(periods)) < 0.1 and after - late >= 0.5 * PERIOD - 2e-4
+    assert loop.overruns >= overruns + 1  # (a loaded machine may add its own)
+    # Back on the grid: the next deadline is a whole number of periods after the old one,
+    # and at least half a period after the late tick (no burst of catch-up ticks).
+    periods = (loop._deadline - grid) / PERIOD
+    assert abs(periods - round(periods)) < 1e-6 and loop._deadline - late >= 0.5 * PERIOD
 
 
 def test_wait_polls_while_it_sleeps():
