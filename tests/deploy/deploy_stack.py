@@ -7,8 +7,6 @@ Every process uses the Zenoh configs that ``deploy/tls/make-dev-certs.sh`` rende
 from __future__ import annotations
 
 import json
-import os
-import signal
 import struct
 import subprocess
 import sys
@@ -17,11 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
+from harness import Process
 
-from seiko.feasibility import ContactSample
-from seiko.preset import Preset
-from seiko.protocol import PhaseCode, Reference
+from seiko.protocol import Reference
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
@@ -49,41 +45,6 @@ class Credentials:
 
     def file(self, name: str) -> str:
         return str(self.directory / name)
-
-
-class Process:
-    """A command in its own process group, optionally on a lab host; output in a log file."""
-
-    def __init__(self, args: list[str], log_path: Path, prefix: list[str] = (), stdin=None) -> None:
-        self.args = args
-        self.log_path = log_path
-        self._log = open(log_path, "w")
-        self.popen = subprocess.Popen(
-            [*prefix, *args], stdin=stdin, stdout=self._log, stderr=subprocess.STDOUT,
-            start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"}, text=True,
-        )
-
-    @classmethod
-    def seiko(cls, subcommand: list[str], log_path: Path, prefix: list[str] = ()) -> Process:
-        return cls([sys.executable, "-m", "services.cli", *subcommand], log_path, prefix)
-
-    def alive(self) -> bool:
-        return self.popen.poll() is None
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-        """Signal our own child (never a process group or a name), wait, kill if it hangs."""
-        if self.popen.poll() is None:
-            self.popen.send_signal(sig)
-            try:
-                self.popen.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                self.popen.wait()
-        self._log.close()
-        return self.popen.returncode
-
-    def log(self) -> str:
-        return self.log_path.read_text()
 
 
 class Relay:
@@ -176,19 +137,3 @@ def sweep_scenario(path: Path, start: np.ndarray, duration: float, period: float
         lines.append(f'[[events]]\nt = {t:.2f}\neffector = "left_hand"\nposition = {target.tolist()}\n')
     path.write_text("\n".join(lines))
     return path
-
-
-def contact_samples(preset: Preset, reference: Reference) -> list[ContactSample]:
-    """The enabled contacts of a received reference, as the feasibility check takes them
-    (as in tests/services/conftest.py)."""
-    return [
-        ContactSample(
-            spec=preset.effector(effector.name),
-            wrench=effector.wrench,
-            target_position=effector.target_position,
-            target_rotation=pin.Quaternion(effector.target_orientation).toRotationMatrix(),
-            rotation=pin.Quaternion(effector.contact_orientation).toRotationMatrix(),
-        )
-        for effector in reference.effectors
-        if effector.phase is not PhaseCode.DISABLED
-    ]

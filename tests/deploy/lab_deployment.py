@@ -14,7 +14,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from deploy_stack import HERE, Credentials, Process, Received, Relay, read_references, read_statuses, wait_for
+from deploy_stack import HERE, Credentials, Received, Relay, read_references, read_statuses, wait_for
+from harness import Process
 from netns_lab import RELAY_OPERATOR_SIDE, ROBOT_ADDRESS, Lab
 
 PORT = 7447

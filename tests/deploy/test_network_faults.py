@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from deploy_stack import Credentials, Received, contact_samples, sweep_scenario, wait_for
+from deploy_stack import Credentials, Received, sweep_scenario, wait_for
+from harness import contact_samples
 from lab_deployment import OPERATOR, Deployment, Run
 from netns_lab import Lab
 from seiko.feasibility import FeasibilityChecker

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from deploy_stack import Process, wait_for
+from deploy_stack import wait_for
+from harness import Process
 
 pytestmark = pytest.mark.integration
 

@@ -9,7 +9,6 @@ certificate, a wrong password, another identity's credentials).
 from __future__ import annotations
 
 import json
-import socket
 import threading
 import time
 from collections.abc import Iterator
@@ -20,19 +19,14 @@ import numpy as np
 import pytest
 import zenoh
 
-from deploy_stack import Credentials, Process, wait_for
+from deploy_stack import Credentials, wait_for
+from harness import Process, free_port
 from seiko.protocol import ControlAction, EffectorCommand, Keys, PoseMode, Reference, Status
 from services.operator import OperatorClient
 
 pytestmark = pytest.mark.integration
 
 KEYS = Keys("robot")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @dataclass

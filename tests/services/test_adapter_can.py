@@ -41,7 +41,7 @@ def stack_free_port() -> int:
 
 
 def _run(stack, tmp_path, gateway) -> None:
-    adapter = stack.Process(
+    adapter = stack.Process.seiko(
         ["adapter", "can", "--preset", "go2", "--map", str(MAP), "--interface", "zenoh", "--bus-connect", gateway,
          # A loaded 2-core test machine delays cross-process frames: be lenient on reply time.
          "--driver-rate", "500", "--reply-timeout", "0.2", "--connect", stack.endpoint, "--summary", str(tmp_path / "can.json")],
@@ -49,7 +49,7 @@ def _run(stack, tmp_path, gateway) -> None:
     )
     stack.processes.append(adapter)
     time.sleep(1.0)  # the drives enable and report their positions
-    robot = stack.Process(
+    robot = stack.Process.seiko(
         ["robot", "--preset", "go2", "--listen", stack.endpoint, "--init-timeout", "10"], tmp_path / "robot.log"
     )
     stack.processes.insert(0, robot)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import socket
 import time
 from pathlib import Path
 
@@ -13,13 +12,6 @@ from adapters.can.driver import CanJointDriver
 
 DEPLOY = Path(__file__).resolve().parents[3] / "deploy" / "can"
 REPO = Path(__file__).resolve().parents[3]
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 SMALL_MIT_MAP = """
@@ -99,16 +91,6 @@ class Sniffer:
         self.bus.shutdown()
 
 
-def wait_until(predicate, timeout: float, interval: float = 0.005) -> bool:
-    """Poll ``predicate`` until true or ``timeout`` s passed; returns its last value."""
-    import time
-
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(interval)
-    return bool(predicate())
 
 
 def track(

@@ -7,7 +7,8 @@ import time
 
 import numpy as np
 import pytest
-from can_testlib import DEPLOY, assert_tracks, free_port, track
+from can_testlib import DEPLOY, assert_tracks, track
+from harness import free_port
 
 from adapters.can.driver import CanJointDriver, DriverMode, JointMode
 from adapters.can.emulator import EmulatorProcess

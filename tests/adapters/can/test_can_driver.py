@@ -13,7 +13,8 @@ import time
 import can
 import numpy as np
 import pytest
-from can_testlib import SMALL_MIT_MAP, Sniffer, assert_tracks, track, wait_until
+from can_testlib import SMALL_MIT_MAP, Sniffer, assert_tracks, track
+from harness import wait_until
 
 from adapters.can import mit, odrive
 from adapters.can.driver import CanJointDriver, DriverMode, JointMode

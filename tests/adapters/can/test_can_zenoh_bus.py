@@ -11,7 +11,7 @@ import uuid
 import can
 import pytest
 import zenoh
-from can_testlib import free_port, wait_until
+from harness import free_port, wait_until
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -191,7 +191,7 @@ def test_peers_mesh_through_a_common_listener(channel):
             b.send(can.Message(arbitration_id=0x42, is_extended_id=False))
             return drain()
 
-        assert wait_until(send_and_check, 10.0, interval=0.05)
+        assert wait_until(send_and_check, 10.0, period=0.05)
     finally:
         for bus in (a, b, c):
             bus.shutdown()
@@ -208,7 +208,7 @@ def test_malformed_sample_is_dropped_and_counted(channel):
             pub.put(b"garbage")
             return bus.malformed > 0
 
-        assert wait_until(poke, 10.0, interval=0.05)  # until the declarations have propagated
+        assert wait_until(poke, 10.0, period=0.05)  # until the declarations have propagated
         pub.put(encode_frame(can.Message(arbitration_id=0x7, is_extended_id=False), 1, time.time()))
         got = bus.recv(timeout=2.0)
         assert got is not None and got.arbitration_id == 0x7  # still working

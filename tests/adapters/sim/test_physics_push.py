@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import Process
+from harness import Process
 
 from seiko.protocol import Kind, Sequencer, Wrench, WrenchFrame
 
@@ -15,7 +15,7 @@ pytestmark = pytest.mark.integration
 
 
 def test_pushing_the_simulated_hand_moves_it_and_talos_keeps_its_balance(stack):
-    adapter = Process(
+    adapter = Process.seiko(
         ["adapter", "sim", "--preset", "talos", "--backend", "mujoco", "--rate", "500",
          "--connect", stack.endpoint, "--summary", str(stack.tmp / "adapter.json")],
         stack.tmp / "adapter.log",

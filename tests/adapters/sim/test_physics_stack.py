@@ -12,7 +12,7 @@ from importlib import resources
 from pathlib import Path
 
 import pytest
-from conftest import Process
+from harness import Process
 
 from seiko.scenario import load_scenario
 from services.compare import format_comparison
@@ -23,7 +23,7 @@ SCENARIO = Path(str(resources.files("seiko") / "scenarios" / "talos_reach_contac
 
 def physics_run(stack, *robot_args: str) -> tuple[dict, dict]:
     """The scenario through the stack on the MuJoCo backend: (simulation summary, robot summary)."""
-    adapter = Process(
+    adapter = Process.seiko(
         ["adapter", "sim", "--preset", "talos", "--backend", "mujoco", "--scenario", str(SCENARIO), "--rate", "500",
          "--stop-on-fall", "1.0", "--connect", stack.endpoint, "--summary", str(stack.tmp / "adapter.json")],
         stack.tmp / "adapter.log",
