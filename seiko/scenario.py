@@ -33,6 +33,7 @@ import math
 import re
 import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -91,8 +92,26 @@ class Scenario:
         return int(round(self.duration / self.dt))
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    path = Path(path)
+def available_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    folder = resources.files("seiko") / "scenarios"
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file by path, or a shipped scenario by name (``go2_step``)."""
+    path = Path(name_or_path)
+    if path.exists() or path.suffix == ".toml" or path.parent != Path("."):
+        return path
+    resource = resources.files("seiko") / "scenarios" / f"{name_or_path}.toml"
+    if not resource.is_file():
+        raise FileNotFoundError(f"no scenario file or shipped scenario {str(name_or_path)!r}; shipped: {available_scenarios()}")
+    return Path(str(resource))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a scenario file, or a shipped scenario by name."""
+    path = scenario_path(name_or_path)
     return parse_scenario(path.read_text(), source=path)
 
 

@@ -17,19 +17,24 @@ import tempfile
 import time
 from pathlib import Path
 
-from seiko.scenario import load_scenario
+from seiko.scenario import ScenarioError, available_scenarios, load_scenario
 from services.launch import DEFAULT_SCENARIO, free_port, resolve_scenario, spawn, stop, tail
 
 ADAPTER_RATE = "500"  # Hz: one tick per reference; the physics substeps at 2 kHz
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", help=f"scenario file (default: the shipped {DEFAULT_SCENARIO})")
+    parser.add_argument("--scenario", help=f"scenario file, or a shipped one by name ({', '.join(available_scenarios())}; "
+                        f"default: {DEFAULT_SCENARIO})")
 
 
 def main(args: argparse.Namespace) -> int:
-    scenario_path = resolve_scenario(args.scenario)
-    scenario = load_scenario(scenario_path)
+    try:
+        scenario_path = resolve_scenario(args.scenario)
+        scenario = load_scenario(scenario_path)
+    except (ScenarioError, FileNotFoundError) as error:
+        print(f"seiko compare: {error}", file=sys.stderr)
+        return 2
     workdir = Path(tempfile.mkdtemp(prefix="seiko-compare-"))
     print(f"seiko compare: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), logs in {workdir}")
     runs = {}

@@ -19,13 +19,14 @@ import time
 from pathlib import Path
 
 from adapters.sim.balance import balance_rows
-from seiko.scenario import load_scenario
+from seiko.scenario import ScenarioError, available_scenarios, load_scenario
 from services.launch import DEFAULT_SCENARIO, free_port, resolve_scenario, spawn, stop, tail
 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", help=f"scenario file (default: the shipped {DEFAULT_SCENARIO})")
+    parser.add_argument("--scenario", help=f"scenario file, or a shipped one by name ({', '.join(available_scenarios())}; "
+                        f"default: {DEFAULT_SCENARIO})")
     parser.add_argument("--backend", default="mujoco", choices=["mujoco", "kinematic"],
                         help="simulated robot: mujoco (physics, default) or kinematic (ideal tracking)")
     parser.add_argument("--port", type=int, default=0, help="robot service port on 127.0.0.1 (default: a free one)")
@@ -35,8 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    scenario_path = resolve_scenario(args.scenario)
-    scenario = load_scenario(scenario_path)
+    try:
+        scenario_path = resolve_scenario(args.scenario)
+        scenario = load_scenario(scenario_path)
+    except (ScenarioError, FileNotFoundError) as error:
+        print(f"seiko demo: {error}", file=sys.stderr)
+        return 2
     port = args.port or free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     workdir = Path(tempfile.mkdtemp(prefix="seiko-demo-"))
@@ -58,10 +63,15 @@ def main(args: argparse.Namespace) -> int:
         operator = spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "demo-operator", *net],
                           workdir / "operator.log")
         processes.append(operator)
-        start = time.monotonic()
+        start, printed = time.monotonic(), -1
+        interactive = sys.stdout.isatty()  # a terminal gets one updating line, a log a line per 5 s
         while operator.poll() is None:
             elapsed = time.monotonic() - start
-            print(f"\r  running {elapsed:5.1f} / {scenario.duration:.0f} s", end="", flush=True)
+            if interactive:
+                print(f"\r  running {elapsed:5.1f} / {scenario.duration:.0f} s", end="", flush=True)
+            elif int(elapsed // 5) > printed:
+                printed = int(elapsed // 5)
+                print(f"  running {elapsed:5.1f} / {scenario.duration:.0f} s", flush=True)
             if elapsed > scenario.duration + 30:
                 print("\noperator did not finish", file=sys.stderr)
                 break
@@ -69,7 +79,8 @@ def main(args: argparse.Namespace) -> int:
                 print("\na process exited early", file=sys.stderr)
                 break
             time.sleep(0.5)
-        print()
+        if interactive:
+            print()
     finally:
         codes = [stop(p) for p in reversed(processes)]
     try:

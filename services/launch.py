@@ -7,15 +7,16 @@ import signal
 import socket
 import subprocess
 import sys
-from importlib import resources
 from pathlib import Path
 
-DEFAULT_SCENARIO = "talos_reach_contact_lift.toml"
+from seiko.scenario import scenario_path
+
+DEFAULT_SCENARIO = "talos_reach_contact_lift"
 
 
 def resolve_scenario(given: str | None) -> Path:
-    """The scenario file given, else the shipped demo script."""
-    return Path(given) if given else Path(str(resources.files("seiko") / "scenarios" / DEFAULT_SCENARIO))
+    """The scenario given (a file, or a shipped scenario's name), else the shipped demo script."""
+    return scenario_path(given or DEFAULT_SCENARIO)
 
 
 def free_port() -> int:

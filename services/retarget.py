@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from seiko.offline import run_scenario
 from seiko.preset import load_preset
-from seiko.scenario import ScenarioError, load_scenario, parse_scenario
+from seiko.scenario import ScenarioError, available_scenarios, load_scenario, parse_scenario, scenario_path
 from seiko.solvers import DEFAULT_SOLVER, SOLVERS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scenario", help="scenario TOML file")
+    parser.add_argument("scenario", help=f"scenario TOML file, or a shipped one by name ({', '.join(available_scenarios())})")
     parser.add_argument("--log", help="write the run to this NPZ file")
     parser.add_argument("--rerun", metavar="FILE.rrd", help="write the run as a Rerun recording (open it: rerun FILE.rrd)")
     parser.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
@@ -25,9 +24,9 @@ def main(args: argparse.Namespace) -> int:
     return retarget(args.scenario, args.log, args.solver, args.rerun)
 
 
-def retarget(scenario_path: str, log_path: str | None, solver: str, rerun_path: str | None = None) -> int:
-    path = Path(scenario_path)
+def retarget(name_or_path: str, log_path: str | None, solver: str, rerun_path: str | None = None) -> int:
     try:
+        path = scenario_path(name_or_path)
         scenario = load_scenario(path)
         preset = load_preset(scenario.robot)
         # Validate effector names against the robot before running anything.

@@ -9,7 +9,16 @@ import pytest
 
 from seiko.offline import run_scenario
 from seiko.retargeter import ContactAction
-from seiko.scenario import ContactEvent, PoseEvent, ScenarioError, load_scenario, parse_scenario
+from seiko.preset import load_preset
+from seiko.scenario import (
+    ContactEvent,
+    PoseEvent,
+    ScenarioError,
+    available_scenarios,
+    load_scenario,
+    parse_scenario,
+    scenario_path,
+)
 
 EFFECTORS = ["left_foot", "right_foot", "left_hand", "right_hand"]
 GOOD = """
@@ -63,6 +72,27 @@ def test_the_shipped_example_scenario_parses():
     path = resources.files("seiko") / "scenarios" / "talos_reach_contact_lift.toml"
     scenario = load_scenario(str(path))
     assert scenario.robot == "talos" and len(scenario.events) == 5
+    assert load_scenario("talos_reach_contact_lift") == scenario  # or by name
+
+
+def test_an_unknown_scenario_name_lists_the_shipped_ones():
+    with pytest.raises(FileNotFoundError, match=r"'nope'; shipped: \['go2_step', 'talos_reach_contact_lift'\]"):
+        load_scenario("nope")
+
+
+@pytest.mark.parametrize("name", available_scenarios())
+def test_every_shipped_scenario_runs_offline_feasibly_and_does_what_it_says(name):
+    """No failed QP, no violation, and every contact switch it asks for completes."""
+    scenario = load_scenario(name)
+    preset = load_preset(scenario.robot)
+    parse_scenario(scenario_path(name).read_text(), effectors=preset.effector_names)  # names exist
+    summary = run_scenario(scenario, preset).summary
+    assert summary.failed_steps == 0 and summary.infeasible_steps == 0
+    happened = [text for _, text in summary.events]
+    for event in scenario.events:
+        if isinstance(event, ContactEvent):
+            done = "contact enabled" if event.action is ContactAction.ENABLE else "contact released"
+            assert f"{event.contact}: {done}" in happened, happened
 
 
 def test_an_offline_run_logs_every_step_and_stays_feasible(talos_preset):

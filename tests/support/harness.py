@@ -93,9 +93,9 @@ class Stack:
         self.sessions: list[zenoh.Session] = []
         self.keys = Keys("robot")
 
-    def robot(self, *extra: str, name: str = "robot") -> Process:
+    def robot(self, *extra: str, name: str = "robot", preset: str = "talos") -> Process:
         process = Process.seiko(
-            ["robot", "--preset", "talos", "--listen", self.endpoint, "--summary", str(self.tmp / f"{name}.json"), *extra],
+            ["robot", "--preset", preset, "--listen", self.endpoint, "--summary", str(self.tmp / f"{name}.json"), *extra],
             self.tmp / f"{name}.log",
         )
         self.processes.append(process)
