@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
 import time
 from pathlib import Path
 
@@ -12,7 +11,7 @@ import pytest
 import zenoh
 
 from deploy_stack import wait_for
-from harness import Process
+from harness import Process, free_port
 
 pytestmark = pytest.mark.integration
 
@@ -24,9 +23,7 @@ def client(endpoint: str) -> zenoh.Session:
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_the_router_routes_between_two_clients_and_stops_on_a_signal(tmp_path: Path, sig):
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = Process.seiko(["router", "--listen", endpoint], tmp_path / "router.log")
     try:
         wait_for(lambda: "up:" in router.log(), 20.0, "the router", [router])

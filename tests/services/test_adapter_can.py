@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from harness import free_port
 
 from seiko.protocol import EffectorCommand, JointState, PoseMode, Reference
 
@@ -17,7 +18,7 @@ MAP = Path(__file__).resolve().parents[2] / "deploy" / "can" / "quadruped_go2_mi
 
 
 def test_references_drive_emulated_motors_over_a_zenoh_can_gateway(stack, tmp_path):
-    gateway = f"tcp/127.0.0.1:{stack_free_port()}"
+    gateway = f"tcp/127.0.0.1:{free_port()}"
     log = open(tmp_path / "emulator.log", "w")
     emulator = subprocess.Popen(
         [sys.executable, "-m", "adapters.can.emulator", "--map", str(MAP), "--interface", "zenoh",
@@ -30,14 +31,6 @@ def test_references_drive_emulated_motors_over_a_zenoh_can_gateway(stack, tmp_pa
         emulator.terminate()
         emulator.wait(10)
         log.close()
-
-
-def stack_free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _run(stack, tmp_path, gateway) -> None:
