@@ -12,6 +12,7 @@ import argparse
 import dataclasses
 import json
 import math
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from seiko.bimanual import BimanualQP
 from seiko.preset import Preset, available_presets, load_preset
 from seiko.retargeter import Retargeter
 from seiko.solvers import DEFAULT_SOLVER, SOLVERS
+from services.launch import LocalStack
 
 DT = 0.002
 
@@ -181,31 +183,20 @@ def run_e2e(robot: str = "talos", effector: str = "left_hand", seconds: float = 
     End-to-end latency: operator ``put`` → the first reference carrying that command received
     by the adapter (send stamp to arrival, one clock). Jitter: the robot loop's period error.
     """
-    import tempfile
-
-    from services.launch import free_port, spawn, stop, tail
-
-    workdir = Path(tempfile.mkdtemp(prefix="seiko-e2e-"))
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    scenario = workdir / "e2e.toml"
+    stack = LocalStack(Path(tempfile.mkdtemp(prefix="seiko-e2e-")))
+    scenario = stack.workdir / "e2e.toml"
     scenario.write_text(E2E_SCENARIO.format(robot=robot, duration=seconds, effector=effector))
-    robot_process = spawn(["robot", "--preset", robot, "--rate", str(rate), "--listen", endpoint,
-                           "--summary", str(workdir / "robot.json")], workdir / "robot.log")
-    adapter = spawn(["adapter", "sim", "--preset", robot, "--rate", str(rate), "--connect", endpoint,
-                     "--summary", str(workdir / "adapter.json")], workdir / "adapter.log")
+    stack.robot(robot, "--rate", str(rate))
+    stack.adapter(robot, "--rate", str(rate))
     try:
         time.sleep(2.0)
-        operator = spawn(["operator", "--input", f"scenario:{scenario}", "--rate", "100", "--exit-at-end",
-                          "--name", "bench", "--connect", endpoint], workdir / "operator.log")
-        operator.wait(timeout=seconds + 60)
+        stack.operator(scenario, "bench", "--rate", "100")
+        early = stack.wait_for_operator(seconds + 60)
     finally:
-        for process in (adapter, robot_process):
-            stop(process)
-    try:
-        robot_summary = json.loads((workdir / "robot.json").read_text())
-        adapter_summary = json.loads((workdir / "adapter.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        raise RuntimeError("end-to-end run failed:\n" + tail(workdir / "robot.log") + "\n" + tail(workdir / "adapter.log")) from None
+        stack.stop()
+    robot_summary, adapter_summary = stack.summary("robot"), stack.summary("adapter")
+    if early or robot_summary is None or adapter_summary is None:
+        raise RuntimeError(f"end-to-end run failed ({early or 'no summaries'}):\n{stack.log_tails()}")
     return {
         "robot": robot,
         "rate_hz": rate,

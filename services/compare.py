@@ -11,14 +11,14 @@ second after its robot falls.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from seiko.scenario import ScenarioError, available_scenarios, load_scenario
-from services.launch import DEFAULT_SCENARIO, free_port, resolve_scenario, spawn, stop, tail
+from services.launch import DEFAULT_SCENARIO, LocalStack, resolve_scenario
 
 ADAPTER_RATE = "500"  # Hz: one tick per reference; the physics substeps at 2 kHz
 
@@ -40,42 +40,44 @@ def main(args: argparse.Namespace) -> int:
     runs = {}
     for label, robot_args in (("SEIKO", []), ("plain IK", ["--plain-ik"])):
         print(f"  running {label} ...", flush=True)
-        runs[label] = run_physics(scenario_path, scenario.robot, scenario.duration, robot_args, workdir / label.replace(" ", "_"))
-        if runs[label] is None:
+        run = run_physics(scenario_path, scenario.robot, scenario.duration, robot_args, workdir / label.replace(" ", "_"))
+        if run is None:
             return 1
+        runs[label] = run.balance
     print(format_comparison(runs))
     seiko = runs["SEIKO"]
     return 0 if not seiko["fell"] and not seiko["slipped"] else 1
 
 
-def run_physics(scenario_path: Path, preset: str, duration: float, robot_args: list[str], workdir: Path) -> dict | None:
-    """One run of the stack on the MuJoCo backend; the simulation's balance summary, or None."""
-    workdir.mkdir(parents=True)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    net = ["--connect", endpoint]
-    adapter = spawn(["adapter", "sim", "--preset", preset, "--backend", "mujoco", "--scenario", str(scenario_path),
-                     "--rate", ADAPTER_RATE, "--stop-on-fall", "1.0", *net, "--summary", str(workdir / "adapter.json")],
-                    workdir / "adapter.log")
-    robot = spawn(["robot", "--preset", preset, "--listen", endpoint, *robot_args], workdir / "robot.log")
-    processes = [adapter, robot]
+@dataclass(frozen=True)
+class PhysicsRun:
+    """The JSON summaries of one run: the simulated robot's (``sim``) and the robot service's."""
+
+    sim: dict
+    robot: dict
+
+    @property
+    def balance(self) -> dict:
+        return self.sim["balance"]
+
+
+def run_physics(scenario_path: Path, preset: str, duration: float, robot_args: list[str], workdir: Path) -> PhysicsRun | None:
+    """One run of the stack on the MuJoCo backend, or None (and the logs' tails) if it broke."""
+    stack = LocalStack(workdir)
+    stack.robot(preset, *robot_args)
+    stack.adapter(preset, "--backend", "mujoco", "--scenario", str(scenario_path), "--rate", ADAPTER_RATE,
+                  "--stop-on-fall", "1.0")
     try:
         time.sleep(1.5)  # the robot initializes from the adapter's first joint state
-        operator = spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "compare-operator", *net],
-                         workdir / "operator.log")
-        processes.append(operator)
-        deadline = time.monotonic() + duration + 30
-        while operator.poll() is None and adapter.poll() is None and robot.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.2)
+        stack.operator(scenario_path, "compare-operator")
+        stack.wait_for_operator(duration + 30)  # or until the adapter stops, a second after a fall
     finally:
-        for process in reversed(processes):
-            stop(process)
-    try:
-        return json.loads((workdir / "adapter.json").read_text())["sim"]["balance"]
-    except (OSError, json.JSONDecodeError, KeyError) as error:
-        print(f"no simulation summary ({error}); see the logs in {workdir}", file=sys.stderr)
-        for name in ("adapter", "robot", "operator"):
-            print(f"--- {name}.log (tail) ---\n" + tail(workdir / f"{name}.log"), file=sys.stderr)
+        stack.stop()
+    adapter, robot = stack.summary("adapter"), stack.summary("robot")
+    if adapter is None or "sim" not in adapter or robot is None:
+        print(f"summaries missing; see the logs in {workdir}\n{stack.log_tails()}", file=sys.stderr)
         return None
+    return PhysicsRun(adapter["sim"], robot)
 
 
 def format_comparison(runs: dict[str, dict]) -> str:

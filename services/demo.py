@@ -11,8 +11,6 @@ feasibility margins and the fault count. With ``--rerun FILE.rrd`` or ``--serve`
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -20,7 +18,7 @@ from pathlib import Path
 
 from adapters.sim.balance import balance_rows
 from seiko.scenario import ScenarioError, available_scenarios, load_scenario
-from services.launch import DEFAULT_SCENARIO, free_port, resolve_scenario, spawn, stop, tail
+from services.launch import DEFAULT_SCENARIO, LocalStack, free_port, resolve_scenario
 
 
 
@@ -42,71 +40,53 @@ def main(args: argparse.Namespace) -> int:
     except (ScenarioError, FileNotFoundError) as error:
         print(f"seiko demo: {error}", file=sys.stderr)
         return 2
-    port = args.port or free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    workdir = Path(tempfile.mkdtemp(prefix="seiko-demo-"))
-    net = ["--connect", endpoint]
+    stack = LocalStack(Path(tempfile.mkdtemp(prefix="seiko-demo-")), args.port)
     print(f"seiko demo: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), "
-          f"robot service on {endpoint}, logs in {workdir}")
-    robot = spawn(["robot", "--preset", scenario.robot, "--listen", endpoint, "--summary", str(workdir / "robot.json")],
-                   workdir / "robot.log")
+          f"robot service on {stack.endpoint}, logs in {stack.workdir}")
+    stack.robot(scenario.robot)
     # Physics: the scenario's props; one tick per reference (500 Hz), the physics substeps at 2 kHz.
     props = ["--scenario", str(scenario_path), "--rate", "500"] if args.backend == "mujoco" else []
-    adapter = spawn(["adapter", "sim", "--preset", scenario.robot, "--backend", args.backend, *props, *net,
-                      "--summary", str(workdir / "adapter.json")], workdir / "adapter.log")
-    processes = [robot, adapter]
+    stack.adapter(scenario.robot, "--backend", args.backend, *props)
+    interactive = sys.stdout.isatty()  # a terminal gets one updating line, a log a line per 5 s
+    printed = -1
+
+    def progress(elapsed: float) -> None:
+        nonlocal printed
+        if interactive:
+            print(f"\r  running {elapsed:5.1f} / {scenario.duration:.0f} s", end="", flush=True)
+        elif int(elapsed // 5) > printed:
+            printed = int(elapsed // 5)
+            print(f"  running {elapsed:5.1f} / {scenario.duration:.0f} s", flush=True)
+
     try:
-        monitor = start_monitor(args, net, scenario_path, workdir)
-        if monitor is not None:
-            processes.append(monitor)
+        start_monitor(args, stack, scenario_path)
         time.sleep(1.5)  # the robot initializes from the adapter's first joint state
-        operator = spawn(["operator", "--input", f"scenario:{scenario_path}", "--exit-at-end", "--name", "demo-operator", *net],
-                          workdir / "operator.log")
-        processes.append(operator)
-        start, printed = time.monotonic(), -1
-        interactive = sys.stdout.isatty()  # a terminal gets one updating line, a log a line per 5 s
-        while operator.poll() is None:
-            elapsed = time.monotonic() - start
-            if interactive:
-                print(f"\r  running {elapsed:5.1f} / {scenario.duration:.0f} s", end="", flush=True)
-            elif int(elapsed // 5) > printed:
-                printed = int(elapsed // 5)
-                print(f"  running {elapsed:5.1f} / {scenario.duration:.0f} s", flush=True)
-            if elapsed > scenario.duration + 30:
-                print("\noperator did not finish", file=sys.stderr)
-                break
-            if robot.poll() is not None or adapter.poll() is not None:
-                print("\na process exited early", file=sys.stderr)
-                break
-            time.sleep(0.5)
+        stack.operator(scenario_path, "demo-operator")
+        early = stack.wait_for_operator(scenario.duration + 30, progress, period=0.5)
         if interactive:
             print()
+        if early:
+            print(f"the run ended early: {early}", file=sys.stderr)
     finally:
-        codes = [stop(p) for p in reversed(processes)]
-    try:
-        robot_summary = json.loads((workdir / "robot.json").read_text())
-        adapter_summary = json.loads((workdir / "adapter.json").read_text())
-    except (OSError, json.JSONDecodeError) as error:
-        print(f"summaries missing ({error}); see the logs in {workdir}", file=sys.stderr)
-        for name in ("robot", "adapter", "operator"):
-            print(f"--- {name}.log (tail) ---\n" + tail(workdir / f"{name}.log"), file=sys.stderr)
+        codes = stack.stop()
+    robot_summary, adapter_summary = stack.summary("robot"), stack.summary("adapter")
+    if robot_summary is None or adapter_summary is None:
+        print(f"summaries missing; see the logs in {stack.workdir}\n{stack.log_tails()}", file=sys.stderr)
         return 1
     print(format_summary(robot_summary, adapter_summary))
-    operator_log = (workdir / "operator.log").read_text()
+    operator_log = (stack.workdir / "operator.log").read_text()
     rejected = operator_log.count("robot rejected")
     print(f"  operator rejections logged        {rejected}")
     if args.rerun:
         print(f"  dashboard recording               {args.rerun}  (open it: rerun {args.rerun})")
-    ok = robot_summary["faults"] == 0 and robot_summary["infeasible"] == 0 and all(c == 0 for c in codes)
+    ok = robot_summary["faults"] == 0 and robot_summary["infeasible"] == 0 and all(c == 0 for c in codes.values())
     ok = ok and not adapter_summary.get("sim", {}).get("balance", {}).get("fell", False)
     return 0 if ok else 1
 
 
-def start_monitor(
-    args: argparse.Namespace, net: list[str], scenario_path: Path, workdir: Path
-) -> subprocess.Popen | None:
+def start_monitor(args: argparse.Namespace, stack: LocalStack, scenario_path: Path) -> None:
     """``seiko monitor`` with the sinks asked for, once it draws (so the recording starts with the
-    script); ``None`` when no dashboard was asked for."""
+    script); nothing when no dashboard was asked for."""
     sinks = ["--save", args.rerun] if args.rerun else []
     if args.serve:
         from services.monitor import viewer_urls
@@ -116,13 +96,12 @@ def start_monitor(
         web, grpc = viewer_urls(grpc_port, web_port)
         print(f"  dashboard: {web}  (native viewer: rerun {grpc})")
     if not sinks:
-        return None
-    log_path = workdir / "monitor.log"
-    monitor = spawn(["monitor", *net, "--scenario", str(scenario_path), *sinks], log_path)
+        return
+    monitor = stack.start("monitor", ["monitor", "--scenario", str(scenario_path), *sinks])
+    log_path = stack.workdir / "monitor.log"
     deadline = time.monotonic() + 30.0
     while monitor.poll() is None and time.monotonic() < deadline and "monitoring" not in log_path.read_text():
         time.sleep(0.2)
-    return monitor
 
 
 def format_summary(robot: dict, adapter: dict) -> str:

@@ -1,12 +1,15 @@
-"""Starting and stopping ``seiko`` processes on one machine (demo, end-to-end benchmark)."""
+"""Starting and stopping ``seiko`` processes on one machine (demo, comparison, end-to-end benchmark)."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
 import subprocess
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 from seiko.scenario import scenario_path
@@ -52,3 +55,73 @@ def stop(process: subprocess.Popen, timeout: float = 10.0) -> int:
 
 def tail(path: Path, lines: int = 15) -> str:
     return "\n".join(path.read_text().splitlines()[-lines:]) if path.exists() else "(no log)"
+
+
+class LocalStack:
+    """The ``seiko`` processes of one run on this machine.
+
+    One loopback endpoint: the robot service listens on it, every other process connects to it.
+    Each process ``NAME`` logs to ``workdir/NAME.log`` and, when asked, writes its JSON summary
+    to ``workdir/NAME.json`` on exit. ``stop`` stops them in the reverse order of their start,
+    so the simulated robot ends while references still flow.
+    """
+
+    def __init__(self, workdir: Path, port: int = 0) -> None:
+        self.workdir = workdir
+        workdir.mkdir(parents=True, exist_ok=True)
+        self.endpoint = f"tcp/127.0.0.1:{port or free_port()}"
+        self.processes: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, args: list[str], summary: bool = False, listen: bool = False) -> subprocess.Popen:
+        network = ["--listen" if listen else "--connect", self.endpoint]
+        summary_args = ["--summary", str(self.workdir / f"{name}.json")] if summary else []
+        process = spawn([*args, *network, *summary_args], self.workdir / f"{name}.log")
+        self.processes[name] = process
+        return process
+
+    def robot(self, preset: str, *extra: str) -> subprocess.Popen:
+        """The robot service; it waits (up to 10 s) for the adapter's first joint state, so that
+        SEIKO starts where the simulated robot is."""
+        return self.start("robot", ["robot", "--preset", preset, "--init-timeout", "10", *extra], summary=True, listen=True)
+
+    def adapter(self, preset: str, *extra: str) -> subprocess.Popen:
+        return self.start("adapter", ["adapter", "sim", "--preset", preset, *extra], summary=True)
+
+    def operator(self, scenario: Path, name: str, *extra: str) -> subprocess.Popen:
+        return self.start("operator", ["operator", "--input", f"scenario:{scenario}", "--exit-at-end", "--name", name, *extra])
+
+    def wait_for_operator(
+        self, timeout: float, every: Callable[[float], None] | None = None, period: float = 0.2,
+        essential: tuple[str, ...] = ("robot", "adapter"),
+    ) -> str | None:
+        """Until the operator's script ends; ``every(elapsed)`` is called each ``period``.
+
+        Returns why the run ended early (an ``essential`` process exited, or ``timeout`` s
+        passed), None if it did not.
+        """
+        start = time.monotonic()
+        operator = self.processes["operator"]
+        while operator.poll() is None:
+            elapsed = time.monotonic() - start
+            if every is not None:
+                every(elapsed)
+            if elapsed > timeout:
+                return "timed out"
+            for name in essential:
+                if self.processes[name].poll() is not None:
+                    return f"the {name} exited"
+            time.sleep(period)
+        return None
+
+    def stop(self) -> dict[str, int]:
+        """Stop every process, the last started first; their exit codes."""
+        return {name: stop(process) for name, process in reversed(self.processes.items())}
+
+    def summary(self, name: str) -> dict | None:
+        try:
+            return json.loads((self.workdir / f"{name}.json").read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+
+    def log_tails(self) -> str:
+        return "\n".join(f"--- {name}.log (tail) ---\n" + tail(self.workdir / f"{name}.log") for name in self.processes)

@@ -1,0 +1,26 @@
+"""``seiko bench --e2e``: the end-to-end benchmark runs its three processes and reports figures."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.integration
+
+
+def test_the_end_to_end_benchmark_reports_latency_and_jitter():
+    done = subprocess.run(
+        [sys.executable, "-m", "services.cli", "bench", "--e2e", "--seconds", "3", "--json"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    result = json.loads(done.stdout)
+    print(f"\ne2e (3 s): latency p50 {result['latency_p50_ms']:.2f} ms, p99 {result['latency_p99_ms']:.2f} ms, "
+          f"jitter p99 {result['jitter_p99_us']:.0f} us")
+    # The operator streams at 100 Hz: about 250 commands after the script's first event.
+    assert result["commands"] > 150 and result["faults"] == 0
+    assert 0.0 < result["latency_p50_ms"] <= result["latency_p99_ms"]
+    assert result["ticks"] > 0 and result["step_p50_us"] > 0.0
