@@ -72,3 +72,38 @@ class QPSolution:
     @property
     def ok(self) -> bool:
         return self.status is QPStatus.SOLVED
+
+
+def diagonally_scaled(problem: QPProblem) -> tuple[QPProblem, np.ndarray]:
+    """The problem in ``y`` with ``x = d ⊙ y``, ``d_i = 1 / sqrt(P_ii)``: its Hessian has a unit
+    diagonal (Jacobi scaling; ``d_i = 1`` where ``P_ii = 0``).
+
+    SEIKO's costs span eight decades — wrench regularization ~1e-5, the wrench of a contact being
+    unloaded 1e4 — and the Hessian's condition number reaches 1e9, where DAQP cycles and PIQP
+    stalls on problems that are perfectly feasible; scaled, it is ~1e2.
+    """
+    diagonal = np.diag(problem.P)
+    d = np.ones_like(diagonal)
+    positive = diagonal > 0.0
+    d[positive] = 1.0 / np.sqrt(diagonal[positive])
+    scaled = QPProblem(
+        P=problem.P * np.outer(d, d),
+        c=problem.c * d,
+        A=problem.A * d,
+        b=problem.b,
+        G=problem.G * d,
+        g_lower=problem.g_lower,
+        g_upper=problem.g_upper,
+        x_lower=problem.x_lower / d,
+        x_upper=problem.x_upper / d,
+    )
+    return scaled, d
+
+
+def unscaled(solution: QPSolution, d: np.ndarray) -> QPSolution:
+    """A solution of ``diagonally_scaled(problem)`` as one of ``problem``: ``x = d ⊙ y``; the
+    bound multipliers scale by ``1 / d`` (the rows' are unchanged)."""
+    solution.x = solution.x * d
+    if solution.duals_box.shape == d.shape:
+        solution.duals_box = solution.duals_box / d
+    return solution

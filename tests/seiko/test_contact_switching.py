@@ -105,7 +105,7 @@ def test_enabling_a_hand_loads_it_to_its_minimum_then_push_mode_raises_the_force
     held_at = hand.target_position.copy()
     step_checked(talos, 2.0)
     assert talos.phase("left_hand") is ContactPhase.ENABLED
-    assert hand.normal_force >= hand.spec.normal_force[0]
+    assert hand.normal_force >= hand.spec.normal_force[0] - 1e-9  # (to the solver's rounding)
     assert np.linalg.norm(talos.effector_pose("left_hand")[0] - held_at) < 1e-4
     # Pushes against the wall (normal -x): the world force points along -x.
     assert talos.reference().wrenches["left_hand"][0] < -9.0

@@ -1,14 +1,24 @@
-"""QP backends: same answers, failures reported (never raised), DAQP's fallback to PIQP."""
+"""QP backends: same answers, failures reported (never raised), DAQP's fallbacks (scaled, PIQP)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from seiko.qp_problem import QPProblem, QPSolution, QPStatus
+from seiko.qp_problem import (
+    QPProblem,
+    QPSolution,
+    QPStatus,
+    diagonally_scaled,
+    unscaled,
+)
 from seiko.solvers import FallbackSolver, make_solver
 from seiko.solvers.daqp_solver import DaqpSolver
 from seiko.solvers.piqp_solver import PiqpSolver
+
+DATA = Path(__file__).with_name("data")
 
 
 def random_problem(seed: int, infeasible: bool = False) -> QPProblem:
@@ -74,3 +84,36 @@ def test_a_wrong_shape_raises_before_reaching_the_solver():
     problem.c = problem.c[:-1]
     with pytest.raises(ValueError):
         PiqpSolver().solve(problem)
+
+
+def test_diagonal_scaling_keeps_the_solution_and_its_multipliers():
+    problem = random_problem(3)
+    stretch = np.ones(problem.n)
+    stretch[:4] = 100.0
+    problem.P *= np.outer(stretch, stretch)  # badly scaled, still symmetric positive definite
+    problem.c *= 100.0  # pressing the optimum onto the bounds
+    plain = DaqpSolver().solve(problem)
+    scaled, d = diagonally_scaled(problem)
+    assert np.allclose(np.diag(scaled.P), 1.0)
+    mapped = unscaled(DaqpSolver().solve(scaled), d)
+    assert plain.ok and mapped.ok
+    assert np.allclose(mapped.x, plain.x, atol=1e-8)
+    assert np.allclose(mapped.duals_box, plain.duals_box, atol=1e-6)
+    assert np.allclose(mapped.duals_ineq, plain.duals_ineq, atol=1e-6)
+    assert np.any(np.abs(plain.duals_box) > 1e-6)  # bounds are active: their mapping is tested
+
+
+def test_a_badly_conditioned_seiko_problem_is_solved():
+    """Recorded from the robot service: Talos unloading a foot while its hand rests at the
+    feasibility boundary (wrench weights 2e-5 … 1e4, Hessian condition number ~1e9). Unscaled,
+    DAQP cycled on it and PIQP ran out of iterations, every tick, while the service held its state."""
+    data = np.load(DATA / "talos_unloading_qp.npz")
+    problem = QPProblem(**{name: data[name] for name in data.files})
+    eigenvalues = np.linalg.eigvalsh(problem.P)
+    assert eigenvalues.max() / eigenvalues.min() > 1e8
+    solution = make_solver("daqp").solve(problem)
+    assert solution.ok, solution.message
+    x = solution.x
+    assert np.abs(problem.A @ x - problem.b).max() < 1e-8
+    assert np.all(problem.G @ x >= problem.g_lower - 1e-6) and np.all(problem.G @ x <= problem.g_upper + 1e-6)
+    assert np.all(x >= problem.x_lower - 1e-5) and np.all(x <= problem.x_upper + 1e-5)
