@@ -118,6 +118,7 @@ def format_summary(robot: dict, adapter: dict) -> str:
         ("worst base residual", f"{worst['base_residual']:.2e} N"),
         ("infeasible references", f"{robot['infeasible']}"),
         ("faults", f"{robot['faults']}"),
+        ("QP solver fallbacks", f"{robot['solver_fallbacks']}  (solved by the fallback unless also a fault)"),
         ("adapter watchdog trips", f"{adapter['watchdog_trips']}"),
     ]
     if "sim" in adapter:

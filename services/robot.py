@@ -573,6 +573,8 @@ class RobotService:
             "overruns": self.loop.overruns,
             "faults": self.fault_count,
             "infeasible": self.infeasible,
+            # QPs the primary solver failed on and a fallback solved (or not: then a fault too).
+            "solver_fallbacks": getattr(self.retargeter.seiko.solver, "fallbacks", 0),
             "step_time_us": [step50 * 1e6, step99 * 1e6],
             "solve_time_us": [solve50 * 1e6, solve99 * 1e6],
             "period_jitter_p99_us": self.loop.jitter_p99() * 1e6,
