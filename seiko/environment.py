@@ -64,11 +64,19 @@ def parse_props(entries, where: str) -> tuple[Prop, ...]:
     return tuple(props)
 
 
-def _numbers(value, size: int, where: str) -> tuple[float, ...]:
+def finite_numbers(value, size: int) -> tuple[float, ...] | None:
+    """A TOML value as ``size`` floats if it is an array of that many finite numbers, else None."""
     if (
         not isinstance(value, list)
         or len(value) != size
         or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value)
     ):
-        raise PropError(f"{where} must be {size} finite numbers, got {value!r}")
+        return None
     return tuple(float(x) for x in value)
+
+
+def _numbers(value, size: int, where: str) -> tuple[float, ...]:
+    numbers = finite_numbers(value, size)
+    if numbers is None:
+        raise PropError(f"{where} must be {size} finite numbers, got {value!r}")
+    return numbers

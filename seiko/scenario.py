@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seiko.environment import Prop, PropError, parse_props
+from seiko.environment import Prop, PropError, finite_numbers, parse_props
 from seiko.retargeter import ContactAction
 
 
@@ -223,14 +223,10 @@ def _name(value, field: str, locate: _Locator, effectors: list[str] | None) -> s
 def _vector(entry: dict, field: str, size: int, locate: _Locator) -> tuple[float, ...] | None:
     if field not in entry:
         return None
-    value = entry[field]
-    if (
-        not isinstance(value, list)
-        or len(value) != size
-        or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value)
-    ):
-        raise ScenarioError(f"{locate(field)}: field {field!r} must be {size} finite numbers, got {value!r}")
-    return tuple(float(x) for x in value)
+    numbers = finite_numbers(entry[field], size)
+    if numbers is None:
+        raise ScenarioError(f"{locate(field)}: field {field!r} must be {size} finite numbers, got {entry[field]!r}")
+    return numbers
 
 
 def _positive(value, where: str) -> float:

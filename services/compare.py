@@ -17,24 +17,20 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from seiko.scenario import ScenarioError, available_scenarios, load_scenario
-from services.launch import DEFAULT_SCENARIO, LocalStack, resolve_scenario
+from services.launch import LocalStack, add_scenario_argument, load_scenario_argument
 
 ADAPTER_RATE = "500"  # Hz: one tick per reference; the physics substeps at 2 kHz
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", help=f"scenario file, or a shipped one by name ({', '.join(available_scenarios())}; "
-                        f"default: {DEFAULT_SCENARIO})")
+    add_scenario_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
-    try:
-        scenario_path = resolve_scenario(args.scenario)
-        scenario = load_scenario(scenario_path)
-    except (ScenarioError, FileNotFoundError) as error:
-        print(f"seiko compare: {error}", file=sys.stderr)
+    loaded = load_scenario_argument(args.scenario, "compare")
+    if loaded is None:
         return 2
+    scenario_path, scenario = loaded
     workdir = Path(tempfile.mkdtemp(prefix="seiko-compare-"))
     print(f"seiko compare: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), logs in {workdir}")
     runs = {}

@@ -17,14 +17,12 @@ import time
 from pathlib import Path
 
 from adapters.sim.balance import balance_rows
-from seiko.scenario import ScenarioError, available_scenarios, load_scenario
-from services.launch import DEFAULT_SCENARIO, LocalStack, free_port, resolve_scenario
+from services.launch import LocalStack, add_scenario_argument, free_port, load_scenario_argument
 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", help=f"scenario file, or a shipped one by name ({', '.join(available_scenarios())}; "
-                        f"default: {DEFAULT_SCENARIO})")
+    add_scenario_argument(parser)
     parser.add_argument("--backend", default="mujoco", choices=["mujoco", "kinematic"],
                         help="simulated robot: mujoco (physics, default) or kinematic (ideal tracking)")
     parser.add_argument("--port", type=int, default=0, help="robot service port on 127.0.0.1 (default: a free one)")
@@ -34,12 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    try:
-        scenario_path = resolve_scenario(args.scenario)
-        scenario = load_scenario(scenario_path)
-    except (ScenarioError, FileNotFoundError) as error:
-        print(f"seiko demo: {error}", file=sys.stderr)
+    loaded = load_scenario_argument(args.scenario, "demo")
+    if loaded is None:
         return 2
+    scenario_path, scenario = loaded
     stack = LocalStack(Path(tempfile.mkdtemp(prefix="seiko-demo-")), args.port)
     print(f"seiko demo: {scenario.robot}, scenario {scenario_path.name} ({scenario.duration:.0f} s), "
           f"robot service on {stack.endpoint}, logs in {stack.workdir}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import signal
@@ -12,14 +13,26 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from seiko.scenario import scenario_path
+from seiko.scenario import Scenario, ScenarioError, available_scenarios, load_scenario, scenario_path
 
 DEFAULT_SCENARIO = "talos_reach_contact_lift"
 
 
-def resolve_scenario(given: str | None) -> Path:
-    """The scenario given (a file, or a shipped scenario's name), else the shipped demo script."""
-    return scenario_path(given or DEFAULT_SCENARIO)
+def add_scenario_argument(parser: argparse.ArgumentParser) -> None:
+    """``--scenario``: a file or a shipped scenario's name; the demo's script by default."""
+    parser.add_argument("--scenario", help=f"scenario file, or a shipped one by name ({', '.join(available_scenarios())}; "
+                        f"default: {DEFAULT_SCENARIO})")
+
+
+def load_scenario_argument(given: str | None, command: str) -> tuple[Path, Scenario] | None:
+    """The ``--scenario`` given (else the demo's), with its path; None, the reason printed on
+    stderr as ``seiko COMMAND: ...``, when it is missing or malformed."""
+    try:
+        path = scenario_path(given or DEFAULT_SCENARIO)
+        return path, load_scenario(path)
+    except (ScenarioError, FileNotFoundError) as error:
+        print(f"seiko {command}: {error}", file=sys.stderr)
+        return None
 
 
 def free_port() -> int:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -25,14 +24,8 @@ import zenoh
 from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.preset import Preset
 from seiko.protocol import Keys, PhaseCode, Reference, Status, zenoh_config
+from services.launch import free_port
 from services.operator import OperatorClient
-
-
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
