@@ -3,7 +3,8 @@
 - ``pos_<joint>`` = |q − mid| / half-range of the enforced position limits;
 - ``tau_<joint>`` = |τ| / τ_max;
 - each enabled plane with fz > 1e-3 N: ``cop_x_<c>`` = |τy|/(fz X), ``cop_y_<c>`` = |τx|/(fz Y),
-  ``friction_x_<c>`` = |fx|/(μ fz), ``friction_y_<c>`` = |fy|/(μ fz);
+  ``friction_x_<c>`` = |fx|/(μ_p fz), ``friction_y_<c>`` = |fy|/(μ_p fz) against the QP's
+  inscribed pyramid (``seiko.contact``: 1 on a face, where Coulomb's cone is at 1/√2);
 - each enabled point with fz > 1e-3 N: ``friction_x_<c>``, ``friction_y_<c>``;
 - every enabled contact: ``force_normal_<c>`` = fz / Σ fz (each contact counted once: the
   reference implementation adds point forces to the sum twice).
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from seiko.contact import pyramid_friction
 from seiko.seiko_qp import SeikoQP
 
 
@@ -32,7 +34,7 @@ def constraint_ratios(seiko: SeikoQP) -> dict[str, float]:
     total = sum(max(c.normal_force, 0.0) for c in contacts)
     for contact in contacts:
         fx, fy, fz = contact.wrench[:3]
-        mu = contact.spec.friction
+        mu = pyramid_friction(contact.spec)
         if fz > 1e-3:
             if contact.is_plane:
                 half_x, half_y = contact.spec.cop_half_size

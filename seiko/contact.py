@@ -7,25 +7,32 @@ contact frame ``C`` (columns in world coordinates, ``C[:, 2]`` the surface norma
 force is ``C λ``.
 
 Stability (no pulling, no slipping, no tilting; seiko_algorithm.md §4) is a polyhedral cone,
-written here as ``lower <= M λ <= upper``:
+written here as ``lower <= M λ <= upper``. The friction cone the robot may use is Coulomb's,
+``‖(fx, fy)‖ <= μ_c fz`` with ``μ_c = friction_safety · μ``; the QP keeps the force in the
+pyramid *inscribed* in it, ``|fx|, |fy| <= μ_p fz`` with ``μ_p = μ_c / √2`` (its corners touch
+the cone). The reference uses the circumscribed one (``μ_p = μ``), whose corners reach
+``√2 μ fz``: a real slip. Four faces rather than more: the closed-form yaw rows below are those
+of a four-sided pyramid, and a point contact keeps five rows.
 
-plane, friction μ, CoP half sizes X, Y (17 rows)::
+plane, pyramid friction μ_p, CoP half sizes X, Y (17 rows)::
 
     f_min <= fz <= f_max
-    |fx| <= μ fz,  |fy| <= μ fz                       (4-sided pyramid, full μ)
+    |fx| <= μ_p fz,  |fy| <= μ_p fz                   (the inscribed pyramid)
     |τy| <= X fz,  |τx| <= Y fz                       (CoP_x = -τy/fz, CoP_y = τx/fz)
-    τz >= -μ(X+Y) fz + s1 (Y fx - μ τx) + s2 (X fy - μ τy)     s1, s2 in {-1, +1}
-    τz <= +μ(X+Y) fz - s1 (Y fx + μ τx) - s2 (X fy + μ τy)
+    τz >= -μ_p(X+Y) fz + s1 (Y fx - μ_p τx) + s2 (X fy - μ_p τy)     s1, s2 in {-1, +1}
+    τz <= +μ_p(X+Y) fz - s1 (Y fx + μ_p τx) - s2 (X fy + μ_p τy)
 
-point, friction μ (5 rows)::
+point, pyramid friction μ_p (5 rows)::
 
-    f_min <= fz <= f_max,  |fx| <= μ fz,  |fy| <= μ fz
+    f_min <= fz <= f_max,  |fx| <= μ_p fz,  |fy| <= μ_p fz
 
-The yaw rows are the closed-form contact wrench cone of a rectangle (Caron et al., 2015).
+The yaw rows are the closed-form contact wrench cone of a rectangle whose corners each push
+inside the pyramid (Caron et al., 2015): with μ_p, every corner force is inside Coulomb's cone.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -50,8 +57,20 @@ PLANE_ROW_NAMES = (
 POINT_ROW_NAMES = ["normal_force", "friction_x_neg", "friction_x_pos", "friction_y_neg", "friction_y_pos"]
 
 
+def pyramid_friction(spec: EffectorSpec) -> float:
+    """``μ_p = friction_safety · μ / √2``: the pyramid inscribed in the usable Coulomb cone."""
+    return spec.coulomb_friction / math.sqrt(2.0)
+
+
+def stability_matrix(spec: EffectorSpec) -> np.ndarray:
+    """The matrix ``M`` of an effector's contact cone (plane or point), with the inscribed pyramid."""
+    mu = pyramid_friction(spec)
+    return plane_stability_matrix(mu, *spec.cop_half_size) if spec.is_plane else point_stability_matrix(mu)
+
+
 def plane_stability_matrix(mu: float, half_x: float, half_y: float) -> np.ndarray:
-    """The 17x6 matrix ``M`` of the plane cone; see ``stability_bounds`` for the bounds."""
+    """The 17x6 matrix ``M`` of the plane cone for pyramid friction ``mu``; see
+    ``stability_bounds`` for the bounds."""
     m = np.zeros((PLANE_ROWS, 6))
     fx, fy, fz, tx, ty, tz = range(6)
     m[0, fz] = 1.0
@@ -89,7 +108,7 @@ def plane_stability_matrix(mu: float, half_x: float, half_y: float) -> np.ndarra
 
 
 def point_stability_matrix(mu: float) -> np.ndarray:
-    """The 5x3 matrix ``M`` of the point friction pyramid."""
+    """The 5x3 matrix ``M`` of the point friction pyramid ``|fx|, |fy| <= mu fz``."""
     return np.array(
         [
             [0.0, 0.0, 1.0],
@@ -133,6 +152,8 @@ class EffectorState:
         wrench_weight: per-component weight of the wrench regularization.
         normal_force_min, normal_force_max: current bounds (the floor ramps while enabling).
         contact_rotation: the point-contact frame C (world), z = surface normal.
+        releasing: the contact is being unloaded to be released: it still holds the robot, but
+            the balance margins are kept on the support that will remain without it.
     """
 
     spec: EffectorSpec
@@ -146,6 +167,7 @@ class EffectorState:
     normal_force_min: float = 0.0
     normal_force_max: float = 0.0
     contact_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    releasing: bool = False
 
     def __post_init__(self) -> None:
         size = self.spec.wrench_size
@@ -153,11 +175,7 @@ class EffectorState:
         self.wrench_target = np.zeros(size)
         self.wrench_weight = self.spec.weight_wrench * self.normalization
         self.normal_force_max = self.spec.normal_force[1]
-        self._matrix = (
-            plane_stability_matrix(self.spec.friction, *self.spec.cop_half_size)
-            if self.spec.is_plane
-            else point_stability_matrix(self.spec.friction)
-        )
+        self._matrix = stability_matrix(self.spec)
 
     @property
     def name(self) -> str:
@@ -195,6 +213,12 @@ class EffectorState:
         if self.is_plane:
             return np.array([self.spec.force_rate] * 3 + [self.spec.torque_rate] * 3)
         return np.full(3, self.spec.force_rate)
+
+    def support_pose(self) -> tuple[EffectorSpec, np.ndarray, np.ndarray]:
+        """``(spec, position, rotation)`` of the contact as made, for ``seiko.support``: a
+        plane's frame, or a point's contact frame C."""
+        rotation = self.target_rotation if self.is_plane else self.contact_rotation
+        return self.spec, self.target_position, rotation
 
     def world_force(self) -> np.ndarray:
         """The contact force in world coordinates (points: ``C λ``)."""

@@ -13,12 +13,16 @@ Per effector: DISABLED → (enable) → ENABLING → ENABLED → (disable) → D
   ``f_min_desired`` with the disabling weight, so it ramps at the force-rate limit as far as
   feasibility allows. ENABLED once the floor reaches its desired minimum; then the target goes
   back to zero and the optimizer shares the load freely above the floor.
-- **Disable** (enabled, not already disabling): the wrench weight becomes the disabling weight
-  times the normalization vector, pulling the wrench to zero at the force-rate limit while
-  equilibrium moves the load to the other contacts; the floor drops to 0. The contact is
-  **released** once ``f_n < dt·force_rate``. Beyond the reference: if that does not happen
-  within the timeout (the other contacts cannot carry the load), the request is abandoned,
-  the contact reverts to ENABLING (its floor ratchets back up) and the event is reported.
+- **Disable** (enabled, not already disabling): refused when the contacts that would remain
+  cannot hold a floating base up (``seiko.support``: no three non-collinear support points, or
+  on flat ground a support polygon with no room for the CoM margin — a quadruped on two feet).
+  Otherwise the wrench weight becomes the disabling weight times the normalization vector,
+  pulling the wrench to zero at the force-rate limit while equilibrium moves the load to the
+  other contacts; the floor drops to 0, and the QP keeps the balance margins on the remaining
+  support. The contact is **released** once ``f_n < dt·force_rate`` and the CoM has its margin
+  over the remaining support. Beyond the reference: if that does not happen within the timeout
+  (the other contacts cannot carry the load), the request is abandoned, the contact reverts to
+  ENABLING (its floor ratchets back up) and the event is reported.
 - **Push mode** (enabled, not disabling): the wrench target is the state wrench at activation
   with its normal component driven by a rate command through ``FilterVelCommand``; weight
   ``weight_push`` on every component. Turning it off restores the zero target and the enabled
@@ -34,6 +38,7 @@ import numpy as np
 from seiko.contact import ContactPhase, EffectorState
 from seiko.filters import FilterVelCommand, VelCommandParams
 from seiko.seiko_qp import SeikoQP
+from seiko.support import support_problem
 
 RATCHET_MARGIN = 0.01  # N
 # The explicit loading target sits this much above the desired floor, so the ratchet (which
@@ -70,6 +75,7 @@ class ContactSwitching:
         self.disable_timeout_factor = disable_timeout_factor
         self.disable_timeout_margin = disable_timeout_margin
         self.states = {name: SwitchState() for name in seiko.effectors}
+        self.released: list[str] = []  # released in the last update
 
     def phase(self, name: str) -> ContactPhase:
         return self.states[name].phase
@@ -84,6 +90,7 @@ class ContactSwitching:
         self.states[name] = SwitchState(phase=ContactPhase.ENABLED)
 
     def start_disabled(self, name: str) -> None:
+        self.seiko.set_releasing(name, False)
         self.seiko.set_contact(name, False)
         self._enabled_weights(self.seiko.effectors[name])
         self.states[name] = SwitchState(phase=ContactPhase.DISABLED)
@@ -115,14 +122,20 @@ class ContactSwitching:
             c for c in self.seiko.contacts
             if c.name != name and self.states[c.name].phase is not ContactPhase.DISABLING
         ]
-        if self.seiko.robot.floating_base and not others:
-            return f"{name}: it is the only contact; the robot would have no support"
+        if self.seiko.robot.floating_base:
+            if not others:
+                return f"{name}: it is the only contact; the robot would have no support"
+            poses = [c.support_pose() for c in others]
+            problem = support_problem(poses, [rotation[:, 2] for _, _, rotation in poses], self.seiko.com_margin)
+            if problem is not None:
+                return f"{name}: cannot release it: {problem}"
         effector = self.seiko.effectors[name]
         effector.wrench_target = np.zeros(effector.size)
         effector.wrench_weight = effector.spec.weight_wrench_disabling * effector.normalization
         effector.normal_force_min = 0.0
         effector.normal_force_max = effector.spec.normal_force[1]
         rate = effector.spec.force_rate
+        self.seiko.set_releasing(name, True)
         state.phase = ContactPhase.DISABLING
         state.push = False
         state.disable_deadline = (
@@ -156,8 +169,11 @@ class ContactSwitching:
     # --- per cycle ----------------------------------------------------------------------------
 
     def update(self, time: float, dt: float) -> list[str]:
-        """Advance every effector's state machine; returns the events of this cycle."""
+        """Advance every effector's state machine; returns the events of this cycle.
+
+        ``released`` then lists the effectors released in this cycle."""
         events: list[str] = []
+        self.released = []
         for name, state in self.states.items():
             effector = self.seiko.effectors[name]
             if state.phase is ContactPhase.ENABLING:
@@ -168,18 +184,23 @@ class ContactSwitching:
                         self._enabled_weights(effector)
                     events.append(f"{name}: contact enabled")
             elif state.phase is ContactPhase.DISABLING:
-                if effector.normal_force < dt * effector.spec.force_rate:
+                unloaded = effector.normal_force < dt * effector.spec.force_rate
+                if unloaded and self.seiko.release_margin() >= self.seiko.com_margin:
+                    self.seiko.set_releasing(name, False)
                     self.seiko.set_contact(name, False)
                     self._enabled_weights(effector)
                     state.phase = ContactPhase.DISABLED
+                    self.released.append(name)
                     events.append(f"{name}: contact released")
                 elif time > state.disable_deadline:
+                    self.seiko.set_releasing(name, False)
                     self._loading_weights(effector)
                     state.phase = ContactPhase.ENABLING
-                    events.append(
-                        f"{name}: disable timed out at {effector.normal_force:.1f} N "
-                        "(the other contacts cannot carry the load); contact kept"
+                    why = (
+                        f"the centre of mass did not get {self.seiko.com_margin * 1e3:.0f} mm inside the remaining support"
+                        if unloaded else f"at {effector.normal_force:.1f} N the other contacts cannot carry the load"
                     )
+                    events.append(f"{name}: disable timed out ({why}); contact kept")
             if state.push and state.force_filter is not None:
                 target = state.force_filter.update(dt, state.normal_force_velocity, effector.normal_force)
                 effector.wrench_target = state.push_target.copy()

@@ -6,10 +6,13 @@ recomputes from the model alone (its own Pinocchio data, no QP internals):
 - base equilibrium residual ``‖G_b(q) − Σ J_bᵀ λ‖`` (floating base) and the consistency of the
   torques with the joint rows of the static equation, ``τ = G_j(q) − Σ J_jᵀ λ``;
 - joint position margins to the limits SEIKO enforces, and torque ratios ``|τ_i|/τ_max,i``;
-- per contact: no pulling and normal force bound, friction ``|f_t|/(μ f_n)``, centre of pressure
-  ``|CoP_x|/X`` and ``|CoP_y|/Y`` (planes) and the yaw-torque bounds, through the same cone
-  inequalities as the QP but evaluated directly on the wrench;
-- contact pose drift from the pose stored when the contact was made.
+- per contact, the exact physics rather than the QP's polyhedral approximation: no pulling and
+  the normal force bound, Coulomb's cone ``‖f_t‖ <= μ_c f_n`` (``μ_c`` = the preset's friction
+  safety factor times μ; ratio ``‖f_t‖/(μ_c f_n)``), centre of pressure ``|CoP_x|/X`` and
+  ``|CoP_y|/Y`` (planes) and the yaw-torque bounds;
+- contact pose drift from the pose stored when the contact was made;
+- on flat ground (every contact normal vertical), the centre of mass over the support polygon
+  of the contacts with at least ``com_margin`` to spare (``seiko.support``).
 
 Wrench conventions: planes ``[f; τ]`` in the contact frame; points, the force in world axes.
 The robot service calls ``check`` before publishing every reference.
@@ -23,10 +26,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from seiko.contact import plane_stability_matrix, point_stability_matrix
+from seiko.contact import plane_stability_matrix
 from seiko.equilibrium import ExternalForces
 from seiko.preset import EffectorSpec
 from seiko.robot import Robot
+from seiko.support import is_flat, support_points, support_polygon
 
 @dataclass(frozen=True)
 class Tolerances:
@@ -36,6 +40,7 @@ class Tolerances:
     cone: float = 1e-6  # N, slack on the cone inequalities
     position_drift: float = 1e-4  # m
     orientation_drift: float = 1e-3  # rad
+    com_margin: float = 2e-3  # m the CoM may lack of its margin (the QP's linearization of c(q))
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,7 @@ class FeasibilityReport:
     min_position_margin: float  # rad; negative when a joint is outside its limits
     contacts: list[ContactMargins]
     violations: list[str]
+    com_margin: float = np.inf  # m, the CoM's distance inside the support polygon (+inf off flat ground)
 
     def summary(self) -> str:
         return "feasible" if self.feasible else "; ".join(self.violations)
@@ -91,8 +97,10 @@ class WorstMargins:
     cop_ratio: float = 0.0
     position_margin: float = np.inf  # rad, the smallest
     contact_drift: float = 0.0  # m
+    com_margin: float = np.inf  # m, the smallest (+inf if never on flat ground)
 
     def add(self, report: FeasibilityReport) -> None:
+        self.com_margin = min(self.com_margin, report.com_margin)
         self.base_residual = max(self.base_residual, report.base_residual)
         self.torque_ratio = max(self.torque_ratio, report.max_torque_ratio)
         self.position_margin = min(self.position_margin, report.min_position_margin)
@@ -105,8 +113,10 @@ class WorstMargins:
 class FeasibilityChecker:
     """Checks references of one robot; keeps its own Pinocchio data."""
 
-    def __init__(self, robot: Robot, tolerances: Tolerances = Tolerances()) -> None:
+    def __init__(self, robot: Robot, tolerances: Tolerances = Tolerances(), com_margin: float = 0.0) -> None:
+        """``com_margin``: the preset's ``support.com_margin`` (m) the CoM must keep on flat ground."""
         self.robot = robot
+        self.com_margin = com_margin
         self.model = robot.model
         self.data = robot.model.createData()
         self.tolerances = tolerances
@@ -121,6 +131,7 @@ class FeasibilityChecker:
             return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed q or tau"])
         pin.framesForwardKinematics(model, data, q)
         margins: list[ContactMargins] = []
+        supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]] = []
         self._fext.clear()
         for contact in contacts:
             spec = contact.spec
@@ -136,6 +147,8 @@ class FeasibilityChecker:
                 self._fext.add_local(frame, placement.rotation.T @ wrench)
                 local = contact.rotation.T @ wrench
             margins.append(self._contact_margins(contact, local, placement, violations))
+            supports.append((spec, placement.translation, placement.rotation if spec.is_plane else contact.rotation))
+        com_margin = self._com_margin(q, supports, violations)
         # r = G(q) − Σ Jᵀλ over all nv rows, by one recursive pass (RNEA with v = a = 0).
         residual = pin.computeStaticTorque(model, data, q, self._fext.fext)
         nb = robot.nv_base
@@ -166,35 +179,60 @@ class FeasibilityChecker:
             min_position_margin=min_margin,
             contacts=margins,
             violations=violations,
+            com_margin=com_margin,
         )
+
+    def _com_margin(
+        self, q: np.ndarray, supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]], violations: list[str]
+    ) -> float:
+        """The CoM's margin (m) in the support polygon; +inf off flat ground or for a fixed base."""
+        if not self.robot.floating_base or not supports or not is_flat([rotation[:, 2] for _, _, rotation in supports]):
+            return np.inf
+        com = pin.centerOfMass(self.model, self.data, q, False)
+        margin = support_polygon(support_points(supports)).margin(com)
+        if margin < self.com_margin - self.tolerances.com_margin:
+            violations.append(
+                f"centre of mass {margin * 1e3:.1f} mm inside the support polygon, "
+                f"less than the {self.com_margin * 1e3:.0f} mm margin"
+            )
+        return margin
 
     def _contact_margins(
         self, contact: ContactSample, local: np.ndarray, placement: pin.SE3, violations: list[str]
     ) -> ContactMargins:
+        """Exact contact physics on the wrench: no pulling, Coulomb's cone ``‖f_t‖ <= μ_c f_n``
+        (``μ_c`` = safety factor · μ, not the QP's pyramid), the CoP inside its rectangle, the
+        yaw torque within the wrench cone of a rectangle of Coulomb corners (the closed form of
+        the pyramid circumscribing the cone: a necessary condition)."""
         spec, tol = contact.spec, self.tolerances
         fn = float(local[2])
-        matrix = self._matrices.get(spec.name)
-        if matrix is None:
-            matrix = (
-                plane_stability_matrix(spec.friction, *spec.cop_half_size)
-                if spec.is_plane
-                else point_stability_matrix(spec.friction)
-            )
-            self._matrices[spec.name] = matrix
-        # Row 0 is the normal force; the others are ">= 0" rows. Pulling is fz < 0.
-        rows = matrix[1:] @ local
-        cone_violation = max(-fn, -float(rows.min()))
+        mu = spec.coulomb_friction
+        tangential = math.hypot(local[0], local[1])
+        excess = [-fn, tangential - mu * fn]
+        cop_ratio = 0.0
+        if spec.is_plane:
+            matrix = self._matrices.get(spec.name)
+            if matrix is None:
+                matrix = self._matrices[spec.name] = plane_stability_matrix(mu, *spec.cop_half_size)
+            # Rows 5..16: the CoP rectangle and the yaw-torque bounds, each ">= 0".
+            excess.append(-float((matrix[5:] @ local).min()))
+            if fn > 1e-9:
+                half_x, half_y = spec.cop_half_size
+                cop_ratio = max(abs(local[4]) / (half_x * fn), abs(local[3]) / (half_y * fn))
+        cone_violation = max(excess)
         f_max = contact.normal_force_max if contact.normal_force_max is not None else spec.normal_force[1]
-        if cone_violation > tol.cone:
-            violations.append(f"{spec.name}: contact wrench outside its stability cone by {cone_violation:.3g}")
+        if fn < -tol.cone:
+            violations.append(f"{spec.name}: pulling on its contact ({fn:.3g} N)")
+        elif tangential - mu * fn > tol.cone:
+            violations.append(
+                f"{spec.name}: friction force {tangential:.3g} N outside Coulomb's cone "
+                f"(mu_c {mu:.3g} x {fn:.3g} N = {mu * fn:.3g} N)"
+            )
+        elif cone_violation > tol.cone:
+            violations.append(f"{spec.name}: CoP or yaw torque outside the contact's wrench cone by {cone_violation:.3g}")
         if fn > f_max * (1.0 + tol.limit) + tol.cone:
             violations.append(f"{spec.name}: normal force {fn:.1f} N above {f_max:.1f} N")
-        tangential = max(abs(local[0]), abs(local[1]))
-        friction_ratio = tangential / (spec.friction * fn) if fn > 1e-9 else (0.0 if tangential < 1e-9 else np.inf)
-        cop_ratio = 0.0
-        if spec.is_plane and fn > 1e-9:
-            half_x, half_y = spec.cop_half_size
-            cop_ratio = max(abs(local[4]) / (half_x * fn), abs(local[3]) / (half_y * fn))
+        friction_ratio = tangential / (mu * fn) if fn > 1e-9 else (0.0 if tangential < 1e-9 else np.inf)
         position_drift = orientation_drift = 0.0
         if contact.target_position is not None:
             offset = placement.translation - contact.target_position

@@ -5,9 +5,16 @@ The log is a dict of arrays (the ``seiko retarget --log`` NPZ contract):
 - ``t`` (N); ``q`` (N×nq, Pinocchio order); ``tau`` (N×nj); ``solve_time`` (N, s, the QP);
   ``step_time`` (N, s, the whole update);
 - per effector E: ``wrench__E`` (plane: N×6 local [f; τ]; point: N×3 world), zero while
-  disabled; ``enabled__E`` (N, bool); ``target__E`` (N×7, filtered target position and
-  quaternion xyzw);
-- ``meta``: a JSON string describing the model, effectors and limits used.
+  disabled; ``enabled__E`` (N, bool); ``normal__E`` (N×3, the world contact normal while
+  enabled — a plane's frame z, a point's contact frame z — zero otherwise); ``target__E`` (N×7,
+  filtered target position and quaternion xyzw);
+- ``meta``: a JSON string describing the model, effectors (contact kind, μ, the friction safety
+  factor and the Coulomb coefficient ``mu_coulomb`` = their product the forces must respect,
+  CoP rectangle, normal-force bounds, preset normal) and limits used.
+
+An outside checker verifies friction from the log alone: for a point, ``f = wrench__E``,
+``f_n = f · normal__E``; for a plane, ``f = wrench__E[:3]`` local, ``f_n = f_z``; then
+``‖f − f_n n‖ <= mu_coulomb · f_n``.
 """
 
 from __future__ import annotations
@@ -45,6 +52,7 @@ class RunSummary:
     max_cop_ratio: float
     min_position_margin: float
     max_contact_drift: float
+    min_com_margin: float  # m, the CoM inside the support polygon on flat ground (inf: never flat)
     target_errors: dict[str, float]  # final distance, achieved pose to the commanded target (m)
     events: list[tuple[float, str]] = field(default_factory=list)
 
@@ -59,6 +67,7 @@ class RunSummary:
             f"max CoP ratio       {self.max_cop_ratio:.4f}",
             f"min joint margin    {self.min_position_margin:.4f} rad",
             f"max contact drift   {self.max_contact_drift * 1e3:.4f} mm",
+            f"min CoM margin      {self.min_com_margin * 1e3:.1f} mm (inside the support polygon, flat ground)",
         ]
         for name, error in self.target_errors.items():
             out.append(f"final target error  {name}: {error * 1e3:.1f} mm")
@@ -80,6 +89,9 @@ def _effector_meta(spec: EffectorSpec) -> dict:
         "frame": spec.frame,
         "contact": spec.contact,
         "mu": spec.friction,
+        "friction_safety": spec.friction_safety,
+        "mu_coulomb": spec.coulomb_friction,
+        "normal": list(spec.normal) if spec.normal is not None else None,
         "cop_half_size": list(spec.cop_half_size) if spec.is_plane else None,
         "normal_force": list(spec.normal_force),
     }
@@ -105,6 +117,7 @@ def _summary(
         max_cop_ratio=worst.cop_ratio,
         min_position_margin=float(worst.position_margin),
         max_contact_drift=worst.contact_drift,
+        min_com_margin=float(worst.com_margin),
         target_errors=errors,
         events=events,
     )
@@ -133,7 +146,7 @@ def run_scenario(
     retargeter = Retargeter(preset, solver=solver)
     if not retargeter.reset():
         raise RuntimeError(f"{preset.name}: {retargeter.fault}")
-    checker = FeasibilityChecker(retargeter.robot)
+    checker = FeasibilityChecker(retargeter.robot, com_margin=preset.support.com_margin)
     robot = retargeter.robot
     n = scenario.steps
     names = retargeter.effector_names
@@ -148,6 +161,7 @@ def run_scenario(
         size = retargeter.seiko.effectors[name].size
         arrays[f"wrench__{name}"] = np.zeros((n, size))
         arrays[f"enabled__{name}"] = np.zeros(n, dtype=bool)
+        arrays[f"normal__{name}"] = np.zeros((n, 3))
         arrays[f"target__{name}"] = np.zeros((n, 7))
     commanded: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
     events = list(scenario.events)
@@ -187,8 +201,11 @@ def run_scenario(
         arrays["q"][k] = reference.q
         arrays["tau"][k] = reference.tau
         for name in names:
+            effector = retargeter.seiko.effectors[name]
             arrays[f"wrench__{name}"][k] = reference.wrenches[name]
-            arrays[f"enabled__{name}"][k] = retargeter.seiko.effectors[name].enabled
+            arrays[f"enabled__{name}"][k] = effector.enabled
+            if effector.enabled:
+                arrays[f"normal__{name}"][k] = effector.support_pose()[2][:, 2]
             position, rotation = reference.targets[name]
             arrays[f"target__{name}"][k, :3] = position
             arrays[f"target__{name}"][k, 3:] = pin.Quaternion(rotation).coeffs()
@@ -205,7 +222,9 @@ def _apply(retargeter: Retargeter, event, commanded: dict) -> str | None:
         position, rotation = retargeter.effector_pose(event.effector)
         target = np.array(event.position) if event.position is not None else position + np.array(event.offset)
         target_rotation = rotation_from_wxyz(event.orientation_wxyz) if event.orientation_wxyz else None
-        retargeter.set_pose_target(event.effector, target, target_rotation)
+        reason = retargeter.set_pose_target(event.effector, target, target_rotation)
+        if reason:
+            return f"rejected pose of {event.effector}: {reason}"
         commanded[event.effector] = (target, target_rotation)
         return None
     assert isinstance(event, ContactEvent)
@@ -242,6 +261,7 @@ def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFA
     for name in hands:
         arrays[f"wrench__{name}"] = np.zeros((n, 6))
         arrays[f"enabled__{name}"] = np.ones(n, dtype=bool)
+        arrays[f"normal__{name}"] = np.zeros((n, 3))
         arrays[f"target__{name}"] = np.zeros((n, 7))
     events = list(scenario.events)
     log_events: list[tuple[float, str]] = []
@@ -280,6 +300,7 @@ def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFA
         world_target = pin.SE3(qp.target_rotation, qp.target_position)
         for i, name in enumerate(hands):
             arrays[f"wrench__{name}"][k] = qp.hands[i].wrench
+            arrays[f"normal__{name}"][k] = qp.data.oMf[qp.hands[i].frame_id].rotation[:, 2]
             target = world_target * qp.hand_in_object[i]
             arrays[f"target__{name}"][k] = np.concatenate((target.translation, pin.Quaternion(target.rotation).coeffs()))
     errors = {OBJECT: float(np.linalg.norm(qp.object_position - commanded))} if commanded is not None else {}

@@ -40,6 +40,10 @@ class EffectorSpec:
     centre of pressure measured from the frame origin). Point contacts carry a 3D force in a
     world-fixed contact frame whose z axis is the surface normal: ``normal`` (world) when
     given, else the frame's own z axis at the moment the contact is enabled.
+
+    Friction: ``friction`` is the surface's Coulomb coefficient μ as known, ``friction_safety``
+    (in (0, 1]) the share of it the robot may use — μ is rarely known better than ±10 %. The
+    robot keeps every contact force in the cone ``‖f_t‖ <= friction_safety · μ · f_n``.
     """
 
     name: str
@@ -47,6 +51,7 @@ class EffectorSpec:
     contact: ContactKind
     enabled: bool = False
     friction: float = 0.6
+    friction_safety: float = 1.0
     cop_half_size: tuple[float, float] = (0.04, 0.03)  # m, x and y (planes)
     normal_force: tuple[float, float] = (10.0, 150.0)  # N, desired [min, max]
     force_rate: float = 10.0  # N/s, per component
@@ -70,6 +75,11 @@ class EffectorSpec:
         return self.contact == "plane"
 
     @property
+    def coulomb_friction(self) -> float:
+        """The radius of the friction cone the robot may use: ``friction_safety · μ``."""
+        return self.friction_safety * self.friction
+
+    @property
     def wrench_size(self) -> int:
         return 6 if self.is_plane else 3
 
@@ -85,6 +95,20 @@ class Weights:
     posture_clamp: float = math.radians(10.0)  # rad, per joint
     momentum_linear: float = 1e-6
     momentum_angular: float = 1e-6
+
+
+@dataclass(frozen=True)
+class SupportSpec:
+    """Balance margins of a floating-base robot on flat ground (``seiko.support``).
+
+    ``com_margin``: the least distance (m) the centre of mass keeps from the edges of the support
+    polygon — the QP keeps it, the feasibility check verifies it, and a contact whose release
+    would leave less room is not released. ``com_pull_weight``: weight of the CoM task that,
+    while a contact unloads, moves the CoM over the support that will remain.
+    """
+
+    com_margin: float = 0.01
+    com_pull_weight: float = 1e5
 
 
 @dataclass(frozen=True)
@@ -114,6 +138,7 @@ class Preset:
     pose_filter: dict[str, Any]
     force_filter: dict[str, Any]
     props: tuple[Prop, ...] = ()
+    support: SupportSpec = SupportSpec()
     parts: tuple[UrdfPart, ...] = ()
     bimanual: BimanualSpec | None = None
     source: Path | None = None
@@ -238,13 +263,22 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
             table = _Reader(kwargs["admittance"], where, prefix=f"effectors.{effector_name}.admittance.")
             base = AdmittanceParams.for_contact(kwargs["contact"])
             kwargs["admittance"] = AdmittanceParams(**{**base.__dict__, **table.dataclass_kwargs(AdmittanceParams)})
-        effectors.append(EffectorSpec(name=effector_name, **kwargs))
+        spec = EffectorSpec(name=effector_name, **kwargs)
+        if not spec.friction > 0.0:
+            raise PresetError(f"{where}: effectors.{effector_name}.friction must be positive")
+        if not 0.0 < spec.friction_safety <= 1.0:
+            raise PresetError(f"{where}: effectors.{effector_name}.friction_safety must be in (0, 1]")
+        effectors.append(spec)
     pose_filter = reader.raw("pose_filter") or {}
     force_filter = reader.raw("force_filter") or {}
     try:
         props = parse_props(reader.raw("props"), where)
     except PropError as error:
         raise PresetError(str(error)) from None
+    support_table = reader.table("support", optional=True)
+    support = SupportSpec(**support_table.dataclass_kwargs(SupportSpec)) if support_table else SupportSpec()
+    if not support.com_margin >= 0.0:
+        raise PresetError(f"{where}: support.com_margin must be >= 0 m")
     bimanual_table = reader.table("bimanual", optional=True)
     bimanual = BimanualSpec(**bimanual_table.dataclass_kwargs(BimanualSpec)) if bimanual_table else None
     names = [e.name for e in effectors]
@@ -266,6 +300,7 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         pose_filter=dict(pose_filter),
         force_filter=dict(force_filter),
         props=props,
+        support=support,
         parts=parts,
         bimanual=bimanual,
         source=source,

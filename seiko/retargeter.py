@@ -123,7 +123,7 @@ class Retargeter:
     ) -> None:
         self.preset = preset
         self.robot = robot if robot is not None else preset.robot()
-        self.seiko = SeikoQP(self.robot, preset.effectors, preset.weights, solver)
+        self.seiko = SeikoQP(self.robot, preset.effectors, preset.weights, solver, preset.support)
         where = str(preset.source or preset.name)
         self.pose_filter_params = _params(PoseFilterParams, preset.pose_filter, f"{where}: pose_filter")
         force_params = _params(VelCommandParams, preset.force_filter, f"{where}: force_filter")
@@ -194,18 +194,23 @@ class Retargeter:
         rotation: np.ndarray | None = None,
         relative: bool = False,
         clutch: bool = False,
-    ) -> None:
-        """Command an effector pose (world). Ignored while the effector is a contact.
+    ) -> str | None:
+        """Command an effector pose (world); returns the reason if it is refused.
 
+        A contact (any phase but DISABLED) has no pose to command: its command is refused, not
+        stored — a stored one would move the effector on its own once the contact is released.
         Without ``rotation``, the orientation target is kept as it is.
         """
         self._check_effector(name)
+        if self.seiko.effectors[name].enabled:
+            return f"{name} is a contact ({self.phase(name).value}): break the contact before moving it"
         if rotation is None:
             previous = self.commands[name]
             rotation = previous.rotation if previous is not None else self.seiko.effectors[name].target_rotation
         self.commands[name] = PoseCommand(
             np.array(position, dtype=float), np.array(rotation, dtype=float), relative, clutch
         )
+        return None
 
     def set_velocity_command(self, name: str, linear: np.ndarray, angular: np.ndarray | None = None) -> None:
         """Move the target at (linear m/s, angular rad/s, world) for the next update only."""
@@ -230,6 +235,7 @@ class Retargeter:
             reason = self.switching.request_enable(name)
             if reason is None:
                 self.commands[name] = None
+                self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
                 self.offsets[name] = (np.zeros(3), np.eye(3))
         elif action is ContactAction.DISABLE:
             reason = self.switching.request_disable(name, self.time)
@@ -271,6 +277,11 @@ class Retargeter:
         """
         seiko = self.seiko
         events = self.switching.update(self.time, dt)
+        for name in self.switching.released:
+            # Tracking starts where the contact was: nothing commanded before it moves it.
+            self.commands[name] = None
+            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+            self.offsets[name] = (np.zeros(3), np.eye(3))
         for name, effector in seiko.effectors.items():
             flt = self.filters[name]
             if effector.enabled:

@@ -27,6 +27,12 @@ Inequalities (§3.4), all on the *next* state: ``q_lo <= q_j + dt v_j / k <= q_h
 the barrier of [L], so joints slow down into their limits) and ``|v_j| <= v_max`` merged into box
 bounds; ``|λ̇| <=`` rate limits as box bounds;
 ``|r0_j + dt E_j x| <= τ_max``; contact stability ``M_c (λ_c + dt λ̇_c)`` within its cone.
+
+Balance on flat ground (beyond the reference; ``seiko.support``): the CoM ``c`` keeps the margin
+``m`` from the edges ``A c <= b`` of the support polygon, as a barrier like the joint limits,
+``A J_c,xy v <= k · max(b − m − A c, 0) / dt`` — for the polygon of every enabled contact and,
+while contacts unload, for the polygon of those that will remain, toward which a CoM task
+``J_c,xy v = clampNorm(c* − c)/dt`` pulls it (``c*`` the nearest point with the margin).
 """
 
 from __future__ import annotations
@@ -40,10 +46,11 @@ import pinocchio as pin
 from seiko.contact import EffectorState
 from seiko.equilibrium import ExternalForces, static_residual_derivative
 from seiko.filters import clamp_norm
-from seiko.preset import EffectorSpec, Weights
+from seiko.preset import EffectorSpec, SupportSpec, Weights
 from seiko.qp_problem import QPProblem, QPSolution, QPStatus
 from seiko.robot import Robot
 from seiko.solvers import QPSolver, make_solver
+from seiko.support import SupportPolygon, is_flat, support_points, support_polygon
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -101,6 +108,10 @@ class _Layout:
     x_lower: np.ndarray  # rate limits of λ̇; joint rows filled per step
     x_upper: np.ndarray
     diagonal: np.ndarray  # joint velocity + posture weights
+    # Balance on flat ground: CoM rows in G, one block per support polygon kept (seiko.support).
+    support: list[tuple[SupportPolygon, slice]] = field(default_factory=list)
+    pull: SupportPolygon | None = None  # the support that remains once the releasing contacts go
+    pull_row: int = 0  # its CoM task rows in the cost
 
 
 @dataclass
@@ -145,6 +156,7 @@ class SeikoQP:
         effectors: tuple[EffectorSpec, ...],
         weights: Weights,
         solver: QPSolver | str = "daqp",
+        support: SupportSpec = SupportSpec(),
     ) -> None:
         self.robot = robot
         self.model = robot.model
@@ -179,6 +191,12 @@ class SeikoQP:
         for name, value in weights.torque_per_joint.items():
             self.w_torque[robot.joint_index(name)] = value
         self.w_momentum = np.array([weights.momentum_linear] * 3 + [weights.momentum_angular] * 3)
+        self.com_margin = support.com_margin
+        self.w_com_pull = support.com_pull_weight
+        self.support_gain = 0.1  # as the joint-limit barrier: a step covers 1/10 of the room left
+        self.com_pull_clamp = 0.01  # m, norm clamp of the CoM error per step
+        self.mass = pin.computeTotalMass(self.model)
+        self.com = np.zeros(3)
 
         self._fext = ExternalForces(self.model)
         self._layout: _Layout | None = None
@@ -235,7 +253,46 @@ class SeikoQP:
         self._layout = None
         self.solver.reset()
 
+    def set_releasing(self, name: str, releasing: bool) -> None:
+        """Mark an enabled contact as being unloaded for release (or no longer): from now on the
+        balance margins are kept without it (see the module docstring)."""
+        effector = self.effectors[name]
+        if effector.releasing != releasing:
+            effector.releasing = releasing
+            self._layout = None
+
+    def release_margin(self) -> float:
+        """The CoM's margin (m) in the support that remains once the releasing contacts go,
+        at the last prepared state; +inf where it does not apply (no polygon to keep)."""
+        layout = self._layout
+        if layout is None or layout.pull is None:
+            return np.inf
+        return layout.pull.margin(self.com)
+
+    def support_margin(self) -> float:
+        """The CoM's margin (m) in the support polygon of every enabled contact; +inf off flat ground."""
+        layout = self._layout
+        if layout is None or not layout.support:
+            return np.inf
+        return layout.support[0][0].margin(self.com)
+
     # --- the step ---------------------------------------------------------------------------
+
+    def _support_polygons(self, contacts: list[EffectorState]) -> tuple[list[SupportPolygon], SupportPolygon | None]:
+        """The polygons whose margin the QP keeps: every enabled contact's, and, while some
+        unload, the remaining contacts'. None of them off flat ground or for a fixed base."""
+        if not self.nb or self.disable_inequalities or not contacts:
+            return [], None
+        poses = [c.support_pose() for c in contacts]
+        if not is_flat([rotation[:, 2] for _, _, rotation in poses]):
+            return [], None
+        polygons = [support_polygon(support_points(poses))]
+        remaining = [c.support_pose() for c in contacts if not c.releasing]
+        pull = None
+        if remaining and len(remaining) < len(contacts):
+            pull = support_polygon(support_points(remaining))
+            polygons.append(pull)
+        return polygons, pull
 
     def _structure(self, dt: float) -> _Layout:
         """The QP layout of the current contact set, rebuilt only when it (or dt) changes."""
@@ -253,8 +310,15 @@ class SeikoQP:
             ineq_slices.append(slice(row, row + contact.stability_matrix.shape[0]))
             column += contact.size
             row += contact.stability_matrix.shape[0]
-        n, m_in = column, row
-        m_cost = 6 + 6 * len(free) + 3 * len(points) + nj
+        n = column
+        polygons, pull = self._support_polygons(contacts)
+        support = []
+        for polygon in polygons:
+            support.append((polygon, slice(row, row + len(polygon.b))))
+            row += len(polygon.b)
+        m_in = row
+        pull_row = 6 + 6 * len(free) + 3 * len(points)
+        m_cost = pull_row + (2 if pull is not None else 0) + nj
         weights = np.empty(m_cost)
         weights[:6] = self.w_momentum
         r = 6
@@ -265,6 +329,9 @@ class SeikoQP:
         for contact in points:
             weights[r : r + 3] = contact.spec.weight_orientation
             r += 3
+        if pull is not None:
+            weights[r : r + 2] = self.w_com_pull
+            r += 2
         weights[r:] = self.w_torque
         G = np.zeros((m_in, n))
         x_lower = np.full(n, -np.inf)
@@ -277,19 +344,21 @@ class SeikoQP:
             G[rows, columns] = dt * contact.stability_matrix
             g_lower[rows], g_upper[rows] = contact.stability_bounds()
             x_lower[columns], x_upper[columns] = -contact.rate_limits(), contact.rate_limits()
+        for _, rows in support:
+            g_lower[rows], g_upper[rows] = -np.inf, np.inf
         diagonal = np.zeros(n)
         diagonal[nb:nv] = self.w_velocity + self.w_posture
         m_eq = sum(6 if c.is_plane else 3 for c in contacts) + (0 if self.disable_equilibrium else nb)
         self._layout = _Layout(
             dt, contacts, free, points, n, var_slices, ineq_slices, m_cost, m_eq,
-            weights, G, g_lower, g_upper, x_lower, x_upper, diagonal,
+            weights, G, g_lower, g_upper, x_lower, x_upper, diagonal, support, pull, pull_row,
         )
         self._blocks_var = [_Block("v", 0, nv)] + [
             _Block(c.name, s.start, c.size) for c, s in zip(contacts, var_slices)
         ]
         self._blocks_ineq = [_Block("torque", 0, nj)] + [
             _Block(c.name, s.start, s.stop - s.start) for c, s in zip(contacts, ineq_slices)
-        ]
+        ] + [_Block("support" if i == 0 else "remaining_support", s.start, s.stop - s.start) for i, (_, s) in enumerate(support)]
         return self._layout
 
     def prepare(self, dt: float) -> None:
@@ -315,6 +384,7 @@ class SeikoQP:
         points = [(jacobians[c.name], c.contact_rotation @ c.wrench) for c in layout.points]
         derivative = static_residual_derivative(model, data, q, self._fext, points)
         momentum_map = pin.computeCentroidalMap(model, data, q)
+        self.com = data.com[0].copy()
         t1 = time.perf_counter()
 
         n = layout.n
@@ -342,6 +412,10 @@ class SeikoQP:
         for contact in layout.points:
             A[row : row + 3, :nv] = jacobians[contact.name][3:]
             row += 3
+        com_xy = momentum_map[:2] / self.mass  # J_c,xy: the CoM Jacobian's horizontal rows
+        if layout.pull is not None:
+            A[row : row + 2, :nv] = com_xy
+            row += 2
         A[row:] = E_joint
         Aw = A.T * layout.cost_weights
         P = Aw @ A
@@ -369,6 +443,8 @@ class SeikoQP:
         # Torque rows of the inequalities: |r0_j + dt·E_j x| <= τ_max.
         G = layout.G.copy()
         G[:nj] = dt * E_joint
+        for polygon, rows in layout.support:
+            G[rows, :nv] = polygon.A @ com_xy
         self._prepared = _Prepared(
             key=self._state_key(dt), layout=layout, E=E, r0=r0, A=A, Aw=Aw, P=P, A_eq=A_eq, b_eq=b_eq, G=G,
             model_time=t1 - t0, assembly_time=time.perf_counter() - t1,
@@ -413,6 +489,11 @@ class SeikoQP:
                 pin.log3(contact.target_rotation @ placement.rotation.T), contact.spec.clamp_orientation
             )
             row += 3
+        if layout.pull is not None:
+            # A little beyond the margin, so that the release condition is met, not approached.
+            goal = layout.pull.nearest_inside(self.com, self.com_margin + 0.003)
+            b[row : row + 2] = clamp_norm(goal - self.com[:2], self.com_pull_clamp)
+            row += 2
         b[:row] *= inv_dt
         b[row:] = -inv_dt * self._r0_joint
         c = -(prepared.Aw @ b)
@@ -447,6 +528,10 @@ class SeikoQP:
                 g_upper[rows.start] = contact.normal_force_max
                 g_lower[rows] -= current
                 g_upper[rows] -= current
+            support_rate = self.support_gain * inv_dt
+            for polygon, rows in layout.support:
+                room = polygon.b - self.com_margin - polygon.A @ self.com[:2]
+                g_upper[rows] = support_rate * np.maximum(room, 0.0)
             # Box bounds: joint position and velocity limits on v_j, rate limits on λ̇.
             x_lower = layout.x_lower.copy()
             x_upper = layout.x_upper.copy()
@@ -532,6 +617,8 @@ class SeikoQP:
             for i in np.nonzero(np.abs(duals[block.start : block.start + block.size]) > tolerance)[0]:
                 if block.name == "torque":
                     names.append(f"torque/{self.robot.joint_names[i]}")
+                elif block.name in ("support", "remaining_support"):
+                    names.append(f"{block.name}/edge_{i}")
                 else:
                     names.append(f"{block.name}/{self.effectors[block.name].row_names[i]}")
         box = solution.duals_box

@@ -13,7 +13,7 @@ Entities::
     /world/targets/<effector>/filtered  the filtered target the QP tracks (reference)
     /world/targets/<effector>/achieved  the effector frame at q (forward kinematics)
     /world/contacts/forces|torques    contact force / torque on the robot, FORCE_SCALE m/N, TORQUE_SCALE m/Nm
-    /world/contacts/cones             friction pyramids |f_x|, |f_y| <= mu f_n around each contact normal
+    /world/contacts/cones             the QP's friction pyramids |f_x|, |f_y| <= mu_p f_n around each contact normal
     /world/contacts/measured          measured external wrenches (wrench/<effector>), same scales
     /world/balance/com                the centre of mass and its vertical projection on the support plane
     /world/balance/com_line           the vertical through the CoM, down to that plane
@@ -48,6 +48,7 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
+from seiko.contact import pyramid_friction
 from seiko.environment import Prop
 from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.offline import RunLog
@@ -127,21 +128,22 @@ def contact_drawing(
         corners = np.array([[half_x, half_y, 0.0], [-half_x, half_y, 0.0], [-half_x, -half_y, 0.0], [half_x, -half_y, 0.0]])
         return ContactDrawing(
             spec.name, position, rotation, rotation @ wrench[:3], rotation @ wrench[3:], wrench,
-            spec.friction, position + corners @ rotation.T,
+            pyramid_friction(spec), position + corners @ rotation.T,
         )
     return ContactDrawing(
         spec.name, position, contact_rotation, wrench, np.zeros(3), contact_rotation.T @ wrench,
-        spec.friction, position[None, :],
+        pyramid_friction(spec), position[None, :],
     )
 
 
 def contact_ratios(spec: EffectorSpec, local: np.ndarray) -> tuple[float, float]:
-    """``(friction, cop)`` ratios of a local wrench: ``max(|f_x|, |f_y|) / (mu f_z)`` and, for
+    """``(friction, cop)`` ratios of a local wrench: ``‖f_t‖ / (mu_c f_z)`` against the usable
+    Coulomb cone (``mu_c`` = friction safety factor x mu) and, for
     planes, ``max(|tau_y| / (X f_z), |tau_x| / (Y f_z))`` (NaN when unloaded; 0 CoP for points)."""
     fz = float(local[2])
     if fz <= 1e-9:
         return math.nan, math.nan
-    friction = max(abs(local[0]), abs(local[1])) / (spec.friction * fz)
+    friction = math.hypot(local[0], local[1]) / (spec.coulomb_friction * fz)
     if not spec.is_plane:
         return float(friction), 0.0
     half_x, half_y = spec.cop_half_size

@@ -193,6 +193,9 @@ class ScenarioInput:
             event = self.pending.pop(0)
             if isinstance(event, ContactEvent):
                 client.send_contact(event.contact, event.action.value)
+                if event.action.value == "enable":
+                    # A contact has no pose to command: stop streaming its target.
+                    self.targets.pop(event.contact, None)
                 log.info("t=%.2f s: %s %s", elapsed, event.action.value, event.contact)
             elif isinstance(event, PoseEvent):
                 self._pose(client, event, elapsed)

@@ -152,7 +152,7 @@ class RobotService:
                         "For comparisons in simulation only.")
             self.retargeter.seiko.set_plain_ik(True)
         self.effector_names = set(self.retargeter.effector_names)
-        self.checker = FeasibilityChecker(self.robot)
+        self.checker = FeasibilityChecker(self.robot, com_margin=self.preset.support.com_margin)
         self.sequencer = Sequencer(f"robot/{config.robot_id}")
         self.lease = Lease()
         self.rejections: Counter[str] = Counter()
@@ -504,10 +504,12 @@ class RobotService:
             if command.mode is PoseMode.NONE:
                 continue
             rotation = pin.Quaternion(command.orientation / np.linalg.norm(command.orientation)).toRotationMatrix()
-            self.retargeter.set_pose_target(
+            reason = self.retargeter.set_pose_target(
                 command.name, command.position, rotation,
                 relative=command.mode is PoseMode.RELATIVE, clutch=command.clutch,
             )
+            if reason:
+                self.reject(f"cmd/effectors: {reason}")
 
     def apply_rates(self, message: EffectorCommands) -> None:
         for command in message.commands:

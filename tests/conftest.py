@@ -44,7 +44,9 @@ def step_checked() -> StepChecked:
     checkers: dict[int, FeasibilityChecker] = {}
 
     def run(retargeter: Retargeter, seconds: float, on_step=None) -> list[FeasibilityReport]:
-        checker = checkers.setdefault(id(retargeter.robot), FeasibilityChecker(retargeter.robot))
+        checker = checkers.setdefault(
+            id(retargeter), FeasibilityChecker(retargeter.robot, com_margin=retargeter.preset.support.com_margin)
+        )
         reports = []
         for _ in range(int(round(seconds / DT))):
             if on_step is not None:

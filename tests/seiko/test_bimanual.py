@@ -55,11 +55,15 @@ def test_two_composed_pandas_are_one_fixed_base_model():
 def test_the_static_grasp_squeezes_just_enough_to_hold_the_box(arms):
     weight = arms.object_mass * GRAVITY
     left, right = arms.hand_wrenches
-    # Each pad carries half the weight by friction: |f_t| = m g / 2 <= μ f_n.
+    # Each pad carries half the weight by friction, |f_t| = m g / 2, inside the pyramid inscribed
+    # in Coulomb's cone: the squeeze is f_n = |f_t| / μ_p with μ_p = safety · μ / √2, no less.
+    spec = arms.hands[0].spec
+    mu_pyramid = spec.friction_safety * spec.friction / np.sqrt(2.0)
     for wrench in (left, right):
         tangential = np.linalg.norm(wrench[:2])
         assert tangential == pytest.approx(weight / 2, rel=1e-3)
-        assert wrench[2] >= tangential / arms.hands[0].spec.friction - 1e-6
+        assert wrench[2] == pytest.approx(tangential / mu_pyramid, rel=1e-3)
+        assert tangential < spec.coulomb_friction * wrench[2]  # strictly inside the cone
     assert arms.object_equilibrium_error() < 1e-9
 
 
@@ -79,26 +83,27 @@ def test_a_command_beyond_the_torque_limits_is_adapted_without_violation(arms):
     target = start + np.array([0.5, 0.0, 0.3])
     arms.set_object_target(target)
     reports = run(arms, 8.0)
-    ratios = [r.max_torque_ratio for r in reports]
-    assert max(ratios) == pytest.approx(1.0, abs=1e-6)  # it went to the torque boundary...
-    assert np.linalg.norm(arms.object_position - target) > 0.1  # ...and stopped there
-    assert any(name.startswith("torque") for name in _active(arms)) or max(ratios) >= 1.0 - 1e-6
+    # It went to the feasibility boundary — the wrist torques, and the grasps' centres of
+    # pressure as the wrists tilt the box — and stopped there.
+    assert max(r.max_torque_ratio for r in reports) > 0.95
+    assert max(c.cop_ratio for r in reports for c in r.contacts) == pytest.approx(1.0, abs=1e-6)
+    assert np.linalg.norm(arms.object_position - target) > 0.1
+    assert _active(arms), "no constraint holds the arms at the boundary"
 
 
 def _active(arms: BimanualQP) -> list[str]:
     solution = arms.last_solution
     if solution is None:
         return []
-    nj = arms.robot.nj
-    return [f"torque/{arms.robot.joint_names[i]}" for i in np.nonzero(np.abs(solution.duals_ineq[:nj]) > 1e-9)[0]]
+    return [f"inequality {i}" for i in np.nonzero(np.abs(solution.duals_ineq) > 1e-9)[0]]
 
 
 def test_heavier_payloads_need_a_harder_squeeze_until_the_wrists_give_out(preset):
     light = BimanualQP(preset)
     heavy = BimanualQP(preset)
-    heavy.object_mass = 4.0
+    heavy.object_mass = 3.5
     assert heavy.reset()
-    assert heavy.hand_wrenches[0][2] == pytest.approx(4.0 / 3.0 * light.hand_wrenches[0][2], rel=1e-3)
-    # 6 kg needs a squeeze the 7.8 Nm wrists (0.65 x 12 Nm) cannot produce: no static grasp.
-    heavy.object_mass = 6.0
+    assert heavy.hand_wrenches[0][2] == pytest.approx(3.5 / 3.0 * light.hand_wrenches[0][2], rel=1e-3)
+    # 4 kg needs a squeeze the 7.8 Nm wrists (0.65 x 12 Nm) cannot produce: no static grasp.
+    heavy.object_mass = 4.0
     assert not heavy.reset() and "no static grasp" in heavy.fault

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -74,26 +76,42 @@ def test_requests_that_make_no_sense_are_refused_with_a_reason(talos):
         talos.request_contact("left_hand", "grab")
 
 
-def test_a_disable_that_cannot_complete_times_out_and_keeps_the_contact(step_checked):
-    """On two hind feet alone ANYmal cannot stand: unloading a second front foot stalls."""
-    anymal = Retargeter(load_preset("anymal"))
-    anymal.reset()
-    anymal.request_contact("lf_foot", "disable")
-    step_checked(anymal, 4.0)
-    assert anymal.phase("lf_foot") is ContactPhase.DISABLED
+def test_a_disable_that_cannot_complete_times_out_and_keeps_the_contact(talos_preset, step_checked):
+    """A Talos with 30 % of its joint torques stands on two feet but not on one: unloading a
+    foot stalls where the stance leg's torques saturate, and the request is abandoned."""
+    weak = dataclasses.replace(talos_preset, limits=dataclasses.replace(talos_preset.limits, torque_factor=0.3))
+    talos = Retargeter(weak)
+    assert talos.reset()
     # Shorter than the default (2 x the unloading time + 3 s) to keep the test quick.
-    anymal.switching.disable_timeout_factor = 0.2
-    anymal.switching.disable_timeout_margin = 1.0
-    assert anymal.request_contact("rf_foot", "disable") is None
+    talos.switching.disable_timeout_factor = 0.5
+    talos.switching.disable_timeout_margin = 1.0
+    assert talos.request_contact("right_foot", "disable") is None
     events = []
-    for _ in range(int(4.0 / DT)):
-        result = anymal.update(DT)
+    for _ in range(int(6.0 / DT)):
+        result = talos.update(DT)
         assert result.ok
         events += result.events
-    assert any("rf_foot: disable timed out" in e for e in events), events
-    assert anymal.seiko.effectors["rf_foot"].enabled
-    assert anymal.phase("rf_foot") in (ContactPhase.ENABLING, ContactPhase.ENABLED)
-    step_checked(anymal, 2.0)  # and it goes on, feasible, with the contact kept
+    assert any("right_foot: disable timed out" in e and "cannot carry the load" in e for e in events), events
+    assert talos.seiko.effectors["right_foot"].enabled
+    assert talos.phase("right_foot") in (ContactPhase.ENABLING, ContactPhase.ENABLED)
+    step_checked(talos, 2.0)  # and it goes on, feasible, with the contact kept
+
+
+def test_a_disable_that_would_leave_a_line_of_support_is_refused(step_checked):
+    """On three feet a quadruped can release none of them: two feet are a line."""
+    anymal = Retargeter(load_preset("anymal"))
+    anymal.reset()
+    assert anymal.request_contact("lf_foot", "disable") is None
+    # While it unloads, the support that will remain is the three others: none can go either.
+    for foot in ("rf_foot", "lh_foot", "rh_foot"):
+        reason = anymal.request_contact(foot, "disable")
+        assert reason is not None and "line" in reason, reason
+    step_checked(anymal, 4.0)
+    assert anymal.phase("lf_foot") is ContactPhase.DISABLED
+    for foot in ("rf_foot", "lh_foot", "rh_foot"):
+        assert "line" in anymal.request_contact(foot, "disable")
+        assert anymal.phase(foot) is ContactPhase.ENABLED
+    assert len(anymal.seiko.contacts) == 3
 
 
 def test_enabling_a_hand_loads_it_to_its_minimum_then_push_mode_raises_the_force(talos, step_checked):

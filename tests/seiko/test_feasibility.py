@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from seiko.feasibility import FeasibilityChecker
 
@@ -40,9 +41,13 @@ def test_each_violation_is_reported(talos):
     out[7 + 3] = talos.robot.limits.position_upper[3] + 0.01
     assert any("outside its limits" in v for v in check(q=out).violations)
     # Slipping, tilting and pulling.
-    for change in ([300.0, 0, 0, 0, 0, 0], [0, 0, 0, 0, -30.0, 0], [0, 0, -1000.0, 0, 0, 0]):
+    for change, what in (
+        ([300.0, 0, 0, 0, 0, 0], "Coulomb's cone"),
+        ([0, 0, 0, 0, -30.0, 0], "wrench cone"),
+        ([0, 0, -1000.0, 0, 0, 0], "pulling"),
+    ):
         bad = [dataclasses.replace(base[0], wrench=base[0].wrench + np.array(change)), base[1]]
-        assert any("stability cone" in v for v in check(contacts=bad).violations), change
+        assert any(what in v for v in check(contacts=bad).violations), change
     # A contact that moved from where it was made.
     moved = [dataclasses.replace(base[0], target_position=base[0].target_position + [0.0, 0.0, 0.01]), base[1]]
     assert any("contact moved" in v for v in check(contacts=moved).violations)
@@ -53,3 +58,27 @@ def test_each_violation_is_reported(talos):
     nan[0] = np.nan
     assert not check(q=nan).feasible
     assert not check(tau=tau[:-1]).feasible
+
+
+def test_friction_is_checked_on_coulombs_cone_with_the_safety_factor(talos):
+    """A force in a corner of the circumscribed pyramid (|f_x| = |f_y| = μ f_n) is √2 μ f_n: a
+    slip that a per-axis check cannot see. The check bounds ‖f_t‖ by safety · μ · f_n."""
+    checker = FeasibilityChecker(talos.robot)
+    base = samples(talos)
+    spec, fn = base[0].spec, base[0].wrench[2]
+    mu_c = spec.coulomb_friction
+    assert mu_c == spec.friction_safety * spec.friction < spec.friction
+
+    def with_tangential(fx, fy):
+        wrench = base[0].wrench.copy()
+        wrench[:2] = fx, fy
+        return checker.check(talos.seiko.q, talos.seiko.tau, [dataclasses.replace(base[0], wrench=wrench), base[1]])
+
+    corner = spec.friction * fn * 0.99
+    assert any("Coulomb's cone" in v for v in with_tangential(corner, corner).violations)
+    # Inside μ but outside the safety factor's share of it.
+    along = 0.5 * (mu_c + spec.friction) * fn
+    assert any("Coulomb's cone" in v for v in with_tangential(along, 0.0).violations)
+    inside = with_tangential(0.7 * mu_c * fn, 0.7 * mu_c * fn)  # ‖f_t‖ = 0.99 μ_c f_n
+    assert not any("Coulomb" in v for v in inside.violations)
+    assert inside.contacts[0].friction_ratio == pytest.approx(np.hypot(0.7, 0.7))

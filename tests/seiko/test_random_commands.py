@@ -29,7 +29,7 @@ command = st.tuples(st.integers(1, 400), st.one_of(pose, velocity, contact, push
 def test_random_command_sequences_stay_feasible(talos_preset, talos_robot, commands):
     talos = Retargeter(talos_preset, robot=talos_robot, fade_in=0.2)
     assert talos.reset()
-    checker = FeasibilityChecker(talos_robot)
+    checker = FeasibilityChecker(talos_robot, com_margin=talos_preset.support.com_margin)
     for steps, (kind, name, value) in commands:
         if kind == "pose":
             position, _ = talos.effector_pose(name)

@@ -137,7 +137,7 @@ class Stack:
 
     @staticmethod
     def assert_feasible(references, preset: Preset) -> None:
-        assert_feasible(FeasibilityChecker(preset.robot()), preset, references)
+        assert_feasible(FeasibilityChecker(preset.robot(), com_margin=preset.support.com_margin), preset, references)
 
     wait_until = staticmethod(lambda predicate, timeout, period=0.02: wait_until(predicate, timeout, period))
 
