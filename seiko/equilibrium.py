@@ -2,15 +2,18 @@
 
 The static residual over all nv rows is::
 
-    r(q, λ) = G(q) − Σ_plane J^L_c(q)ᵀ λ_c − Σ_point J^W_c,lin(q)ᵀ C_c λ_c
+    r(q, λ) = G(q) − Σ_plane J^L_c(q)ᵀ λ_c − Σ_point J^W_c,lin(q)ᵀ C_c λ_c − J^W_b(q)ᵀ w_ext
 
-with plane wrenches local to the contact frame and point forces in their world-fixed contact
-frame ``C_c``. Its 6 base rows vanish at equilibrium; its joint rows are the joint torques.
+with plane wrenches local to the contact frame, point forces in their world-fixed contact
+frame ``C_c``, and ``w_ext = [f; τ]`` a known external wrench on the base (a payload, a tether),
+world axes, torque about the base frame origin (§0.3). Its 6 base rows vanish at equilibrium;
+its joint rows are the joint torques.
 
 ``computeStaticTorqueDerivatives`` differentiates it with every wrench held fixed in its
 *local* frame. That is right for planes; point forces are fixed in the *world*, which adds
 ``J^L_linᵀ [f_L]× J^L_ang`` to ``∂(J^W_linᵀ f_W)/∂q``. Since ``r`` contains ``−Jᵀ f``, that term
-is *subtracted* (checked by finite differences: the other sign is off by ~165 on Talos).
+is *subtracted* (checked by finite differences: the other sign is off by ~165 on Talos). A
+world-fixed torque adds ``J^L_angᵀ [τ_L]× J^L_ang`` the same way.
 Derivatives are taken in the tangent space: ``∂/∂q`` means w.r.t. ``δ`` in ``q ⊕ δ``.
 """
 
@@ -69,6 +72,16 @@ class ExternalForces:
             self._touched.append(joint)
         self.fext[joint] = pin.Force(on_joint)
 
+    def add_world_at_joint(self, joint: int, rotation: np.ndarray, wrench: np.ndarray) -> None:
+        """Add a world-axes wrench ``[f; τ]`` (torque about the joint origin) on ``joint``, whose
+        world orientation is ``rotation``."""
+        local = np.concatenate((rotation.T @ wrench[:3], rotation.T @ wrench[3:]))
+        if joint in self._touched:
+            local = local + self.fext[joint].vector
+        else:
+            self._touched.append(joint)
+        self.fext[joint] = pin.Force(local)
+
     def set_contacts(self, data: pin.Data, contacts: list[EffectorState]) -> None:
         """Load the state wrenches of ``contacts``; frame placements in ``data`` must be current."""
         self.clear()
@@ -93,15 +106,20 @@ def static_residual_derivative(
     q: np.ndarray,
     fext: ExternalForces,
     points: list[tuple[np.ndarray, np.ndarray]],
+    world_wrenches: list[tuple[np.ndarray, np.ndarray]] = (),
 ) -> np.ndarray:
     """``D = ∂r/∂q`` (nv x nv) at fixed state wrenches.
 
     Args:
         points: for each enabled point contact, ``(J^W, f_W)``: its LOCAL_WORLD_ALIGNED frame
             Jacobian (6 x nv, rows [linear; angular]) and its world force.
+        world_wrenches: world-fixed wrenches ``(J^W, [f_W; τ_W])`` (the external base wrench).
     """
     derivative = pin.computeStaticTorqueDerivatives(model, data, q, fext.fext).copy()
     for jacobian, force in points:
         # -d(J^W_linᵀ f_W)/dq = [local-fixed part, in D0] − J^W_linᵀ [f_W]× J^W_ang
         derivative -= jacobian[:3].T @ (skew(force) @ jacobian[3:])
+    for jacobian, wrench in world_wrenches:
+        angular = jacobian[3:]
+        derivative -= (jacobian[:3].T @ skew(wrench[:3]) + angular.T @ skew(wrench[3:])) @ angular
     return derivative

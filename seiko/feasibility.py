@@ -3,8 +3,9 @@
 Given a configuration ``q``, joint torques ``τ``, contact wrenches and the contact set, it
 recomputes from the model alone (its own Pinocchio data, no QP internals):
 
-- base equilibrium residual ``‖G_b(q) − Σ J_bᵀ λ‖`` (floating base) and the consistency of the
-  torques with the joint rows of the static equation, ``τ = G_j(q) − Σ J_jᵀ λ``;
+- base equilibrium residual ``‖G_b(q) − Σ J_bᵀ λ − w_ext‖`` (floating base; ``w_ext`` a known
+  external base wrench) and the consistency of the torques with the joint rows of the static
+  equation, ``τ = G_j(q) − Σ J_jᵀ λ``;
 - joint position margins to the limits SEIKO enforces, and torque ratios ``|τ_i|/τ_max,i``;
 - per contact, the exact physics rather than the QP's polyhedral approximation: no pulling and
   the normal force bound, Coulomb's cone ``‖f_t‖ <= μ_c f_n`` (``μ_c`` = the preset's friction
@@ -124,7 +125,11 @@ class FeasibilityChecker:
         self._frame_ids: dict[str, int] = {}
         self._fext = ExternalForces(self.model)
 
-    def check(self, q: np.ndarray, tau: np.ndarray, contacts: list[ContactSample]) -> FeasibilityReport:
+    def check(
+        self, q: np.ndarray, tau: np.ndarray, contacts: list[ContactSample], base_wrench: np.ndarray | None = None
+    ) -> FeasibilityReport:
+        """``base_wrench``: the known external wrench on the base (world ``[f; τ]``, torque about
+        the base origin) that the reference balances, if any."""
         robot, model, data, tol = self.robot, self.model, self.data, self.tolerances
         violations: list[str] = []
         if q.shape != (robot.nq,) or tau.shape != (robot.nj,) or not (np.isfinite(q).all() and np.isfinite(tau).all()):
@@ -149,6 +154,10 @@ class FeasibilityChecker:
             margins.append(self._contact_margins(contact, local, placement, violations))
             supports.append((spec, placement.translation, placement.rotation if spec.is_plane else contact.rotation))
         com_margin = self._com_margin(q, supports, violations)
+        if base_wrench is not None and robot.floating_base and np.any(base_wrench):
+            if base_wrench.shape != (6,) or not np.all(np.isfinite(base_wrench)):
+                return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed base wrench"])
+            self._fext.add_world_at_joint(1, data.oMi[1].rotation, np.asarray(base_wrench, dtype=float))
         # r = G(q) − Σ Jᵀλ over all nv rows, by one recursive pass (RNEA with v = a = 0).
         residual = pin.computeStaticTorque(model, data, q, self._fext.fext)
         nb = robot.nv_base

@@ -3,7 +3,8 @@
 The log is a dict of arrays (the ``seiko retarget --log`` NPZ contract):
 
 - ``t`` (N); ``q`` (N×nq, Pinocchio order); ``tau`` (N×nj); ``solve_time`` (N, s, the QP);
-  ``step_time`` (N, s, the whole update);
+  ``step_time`` (N, s, the whole update); ``base_wrench`` (N×6, the known external wrench on
+  the base that the equilibrium holds, world ``[f; τ]``);
 - per effector E: ``wrench__E`` (plane: N×6 local [f; τ]; point: N×3 world), zero while
   disabled; ``enabled__E`` (N, bool); ``normal__E`` (N×3, the world contact normal while
   enabled — a plane's frame z, a point's contact frame z — zero otherwise); ``target__E`` (N×7,
@@ -30,7 +31,7 @@ from seiko.bimanual import BimanualQP
 from seiko.feasibility import ContactSample, FeasibilityChecker, WorstMargins
 from seiko.preset import EffectorSpec, Preset, load_preset
 from seiko.retargeter import Retargeter, rotation_from_wxyz
-from seiko.scenario import ContactEvent, PoseEvent, Scenario, WrenchEvent
+from seiko.scenario import BaseWrenchEvent, ContactEvent, PoseEvent, Scenario, WrenchEvent
 from seiko.solvers import DEFAULT_SOLVER
 
 
@@ -156,6 +157,7 @@ def run_scenario(
         "tau": np.zeros((n, robot.nj)),
         "solve_time": np.zeros(n),
         "step_time": np.zeros(n),
+        "base_wrench": np.zeros((n, 6)),
     }
     for name in names:
         size = retargeter.seiko.effectors[name].size
@@ -177,6 +179,10 @@ def run_scenario(
                 pushes[event.effector] = event.t + event.duration
                 log_events.append((retargeter.time, _describe(event)))
                 continue
+            if isinstance(event, BaseWrenchEvent):
+                reason = retargeter.set_base_wrench(np.array(event.wrench))
+                log_events.append((retargeter.time, f"rejected base wrench: {reason}" if reason else _describe(event)))
+                continue
             reason = _apply(retargeter, event, commanded)
             log_events.append((retargeter.time, reason or _describe(event)))
         for name, end in list(pushes.items()):
@@ -191,7 +197,9 @@ def run_scenario(
         if not result.ok:
             failed += 1
             log_events.append((retargeter.time, result.fault or "step failed"))
-        report = checker.check(retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples())
+        report = checker.check(
+            retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples(), retargeter.base_wrench
+        )
         if not report.feasible:
             infeasible += 1
             log_events.append((retargeter.time, "INFEASIBLE: " + report.summary()))
@@ -200,6 +208,7 @@ def run_scenario(
         arrays["t"][k] = reference.time
         arrays["q"][k] = reference.q
         arrays["tau"][k] = reference.tau
+        arrays["base_wrench"][k] = reference.base_wrench
         for name in names:
             effector = retargeter.seiko.effectors[name]
             arrays[f"wrench__{name}"][k] = reference.wrenches[name]
@@ -233,6 +242,8 @@ def _apply(retargeter: Retargeter, event, commanded: dict) -> str | None:
 
 
 def _describe(event) -> str:
+    if isinstance(event, BaseWrenchEvent):
+        return f"base wrench {list(event.wrench)}"
     if isinstance(event, WrenchEvent):
         return f"{event.effector} pushed with {list(event.wrench)} for {event.duration} s"
     if isinstance(event, PoseEvent):

@@ -112,6 +112,22 @@ class SupportSpec:
 
 
 @dataclass(frozen=True)
+class ExternalWrenchSpec:
+    """External wrenches the robot takes: measured ones on effectors (admittance) and the known
+    one on its base (a payload, a tether; ``seiko.retargeter.Retargeter.set_base_wrench``).
+
+    ``max_force`` (N), ``max_torque`` (Nm): larger ones are refused as absurd (a sensor fault
+    or a units error). ``force_rate`` (N/s), ``torque_rate`` (Nm/s): how fast SEIKO takes a new
+    base wrench into its equilibrium — no faster than the contacts can redistribute the load.
+    """
+
+    max_force: float = 1000.0
+    max_torque: float = 200.0
+    force_rate: float = 20.0
+    torque_rate: float = 5.0
+
+
+@dataclass(frozen=True)
 class BimanualSpec:
     """A fixed-base robot carrying one object with two effectors (``seiko.bimanual``)."""
 
@@ -139,6 +155,7 @@ class Preset:
     force_filter: dict[str, Any]
     props: tuple[Prop, ...] = ()
     support: SupportSpec = SupportSpec()
+    external_wrench: ExternalWrenchSpec = ExternalWrenchSpec()
     parts: tuple[UrdfPart, ...] = ()
     bimanual: BimanualSpec | None = None
     source: Path | None = None
@@ -279,6 +296,12 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
     support = SupportSpec(**support_table.dataclass_kwargs(SupportSpec)) if support_table else SupportSpec()
     if not support.com_margin >= 0.0:
         raise PresetError(f"{where}: support.com_margin must be >= 0 m")
+    wrench_table = reader.table("external_wrench", optional=True)
+    external_wrench = (
+        ExternalWrenchSpec(**wrench_table.dataclass_kwargs(ExternalWrenchSpec)) if wrench_table else ExternalWrenchSpec()
+    )
+    if min(external_wrench.__dict__.values()) <= 0.0:
+        raise PresetError(f"{where}: every external_wrench field must be positive")
     bimanual_table = reader.table("bimanual", optional=True)
     bimanual = BimanualSpec(**bimanual_table.dataclass_kwargs(BimanualSpec)) if bimanual_table else None
     names = [e.name for e in effectors]
@@ -301,6 +324,7 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         force_filter=dict(force_filter),
         props=props,
         support=support,
+        external_wrench=external_wrench,
         parts=parts,
         bimanual=bimanual,
         source=source,

@@ -30,7 +30,7 @@ from enum import IntEnum
 
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 DEFAULT_ROBOT_ID = "robot"
 DEFAULT_ROBOT_PORT = 7447
 
@@ -63,6 +63,11 @@ class Keys:
     @property
     def cmd_contacts(self) -> str:
         return f"{self.prefix}/cmd/contacts"
+
+    @property
+    def cmd_base_wrench(self) -> str:
+        """The known external wrench on the base (a payload, a tether), from the operator."""
+        return f"{self.prefix}/cmd/base_wrench"
 
     @property
     def reference(self) -> str:
@@ -123,6 +128,7 @@ class QoS:
 QOS = {
     "cmd/effectors": QoS(reliable=True, congestion="drop", priority="interactive_high", express=True),
     "cmd/contacts": QoS(reliable=True, congestion="block", priority="interactive_high", express=True),
+    "cmd/base_wrench": QoS(reliable=True, congestion="block", priority="interactive_high", express=True),
     "reference": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
     "joints/state": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
     "wrench": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
@@ -513,7 +519,8 @@ class Reference:
     ``q`` (nq, Pinocchio order: base position, base quaternion xyzw, joints), ``v`` (nv),
     ``tau`` (nj, Nm), ``joint_positions_ahead`` (nj, rad: ``q_j + dt_ahead·v_j``, what position
     servos should track). ``command_seq``/``command_stamp`` identify the newest operator command
-    applied, for end-to-end latency.
+    applied, for end-to-end latency. ``base_wrench`` (6): the known external wrench on the base
+    that the equilibrium holds (world ``[f; τ]``, torque about the base origin; zeros if none).
     """
 
     header: Header
@@ -524,6 +531,7 @@ class Reference:
     tau: np.ndarray
     joint_positions_ahead: np.ndarray
     effectors: list[EffectorReference]
+    base_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def encode(self) -> bytes:
         w = Writer()
@@ -534,6 +542,7 @@ class Reference:
         w.array(self.v)
         w.array(self.tau)
         w.array(self.joint_positions_ahead)
+        w.array(self.base_wrench)
         w.varint(len(self.effectors))
         for e in self.effectors:
             w.string(e.name)
@@ -550,7 +559,7 @@ class Reference:
         header = Header.read(r)
         _expect(header, Kind.REFERENCE)
         command_seq, command_stamp = r.u64(), r.f64()
-        q, v, tau, ahead = r.array(), r.array(), r.array(), r.array()
+        q, v, tau, ahead, base_wrench = r.array(), r.array(), r.array(), r.array(), r.array(6)
         effectors = []
         for _ in range(r.count(64)):
             name = r.string(256)
@@ -563,7 +572,9 @@ class Reference:
             raise ProtocolError("reference is not finite")
         if tau.shape != ahead.shape:
             raise ProtocolError("reference torques and positions differ in size")
-        return Reference(header, command_seq, command_stamp, q, v, tau, ahead, effectors)
+        if base_wrench.shape != (6,) or not np.all(np.isfinite(base_wrench)):
+            raise ProtocolError("reference base wrench must be 6 finite values")
+        return Reference(header, command_seq, command_stamp, q, v, tau, ahead, effectors, base_wrench)
 
 
 @dataclass

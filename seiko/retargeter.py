@@ -82,6 +82,7 @@ class Reference:
 
     ``wrenches``: planes local ``[f; τ]`` (6), points the world force (3); zero when disabled.
     ``targets``: the filtered effector targets, ``(position, rotation)`` in the world.
+    ``base_wrench``: the known external wrench on the base the equilibrium holds (world).
     """
 
     time: float
@@ -92,6 +93,7 @@ class Reference:
     wrenches: dict[str, np.ndarray]
     phases: dict[str, ContactPhase]
     targets: dict[str, tuple[np.ndarray, np.ndarray]]
+    base_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
 
 def _params(cls: type, values: dict, where: str):
@@ -135,6 +137,8 @@ class Retargeter:
         # Absolute commands carry no velocity: what pushes (admittance) and streamed velocities
         # add to them is kept as an offset, bounded like the filter's anchor (see update).
         self.offsets = {name: (np.zeros(3), np.eye(3)) for name in self.seiko.effectors}
+        self.base_wrench_command = np.zeros(6)
+        self.base_wrench = np.zeros(6)  # the one the last step's equilibrium holds
         self.admittance_enabled = True
         self._held: set[str] = set()  # contacts whose filter is held at the contact pose
         self.dt_ahead = dt_ahead
@@ -174,6 +178,8 @@ class Retargeter:
             self.external_wrenches[name] = np.zeros(6)
             self.offsets[name] = (np.zeros(3), np.eye(3))
         self._held.clear()
+        seiko.base_wrench = self.base_wrench_command.copy()  # at rest, the static ID balances it at once
+        self.base_wrench = seiko.base_wrench.copy()
         for spec in self.preset.effectors:
             if spec.enabled:
                 self.switching.start_enabled(spec.name)
@@ -226,6 +232,22 @@ class Retargeter:
         target through the admittance law (``seiko.admittance``); contacts ignore it."""
         self._check_effector(name)
         self.external_wrenches[name] = np.zeros(6) if wrench is None else np.array(wrench, dtype=float)
+
+    def set_base_wrench(self, wrench: np.ndarray | None) -> str | None:
+        """A known external wrench on the base ``[f; τ]`` (N, Nm; world axes, torque about the
+        base frame origin) — a payload, a tether, a measured push at the torso; ``None`` clears
+        it. It enters the equilibrium and the torques, ramped in at the preset's
+        ``external_wrench`` rates so the contacts can follow. Returns the reason if refused."""
+        spec = self.preset.external_wrench
+        wrench = np.zeros(6) if wrench is None else np.array(wrench, dtype=float)
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            return "a base wrench is 6 finite numbers [fx, fy, fz, tx, ty, tz]"
+        if not self.robot.floating_base:
+            return "a fixed-base robot has no base wrench to balance"
+        if np.linalg.norm(wrench[:3]) > spec.max_force or np.linalg.norm(wrench[3:]) > spec.max_torque:
+            return f"base wrench beyond {spec.max_force:.0f} N / {spec.max_torque:.0f} Nm"
+        self.base_wrench_command = wrench
+        return None
 
     def request_contact(self, name: str, action: ContactAction | str) -> str | None:
         """Ask to make / break a contact or toggle push mode; returns the reason if refused."""
@@ -321,6 +343,8 @@ class Retargeter:
             seiko.hold()
             return self._failed(f"QP {step.status.value} ({step.message}); holding the last feasible state", events, step)
         seiko.integrate(dt, self.fade_ratio)
+        self.base_wrench = seiko.base_wrench.copy()
+        self._ramp_base_wrench(dt)
         self.fade_ratio = min(1.0, self.fade_ratio + dt / self.fade_in) if self.fade_in > 0 else 1.0
         self.time += dt
         self.consecutive_failures = 0
@@ -328,6 +352,15 @@ class Retargeter:
         if prepare_next:
             self.prepare(dt)
         return UpdateResult(True, None, events, step.timings, step.iterations)
+
+    def _ramp_base_wrench(self, dt: float) -> None:
+        """Move the base wrench of the next steps toward the command, at the preset's rates
+        (scaled by the fade-in, which scales the contacts' wrench rates that must follow)."""
+        spec = self.preset.external_wrench
+        step = np.array([spec.force_rate] * 3 + [spec.torque_rate] * 3) * (dt * self.fade_ratio)
+        change = np.clip(self.base_wrench_command - self.seiko.base_wrench, -step, step)
+        if np.any(change):
+            self.seiko.base_wrench = self.seiko.base_wrench + change
 
     def prepare(self, dt: float) -> None:
         """The next QP's state-dependent part (``SeikoQP.prepare``); never raises."""
@@ -381,6 +414,7 @@ class Retargeter:
             wrenches=wrenches,
             phases={name: self.switching.phase(name) for name in seiko.effectors},
             targets={n: (e.target_position.copy(), e.target_rotation.copy()) for n, e in seiko.effectors.items()},
+            base_wrench=self.base_wrench.copy(),
         )
 
     def contact_samples(self) -> list[ContactSample]:

@@ -24,6 +24,10 @@
     wrench = [20.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # N, Nm, world: a push, for `duration` s
     duration = 3.0
 
+    [[events]]
+    t = 8.0
+    base_wrench = [0.0, 0.0, -50.0, 0.0, 0.0, 0.0]   # N, Nm, world: a known load on the base
+
 Errors name the event, its line in the file and the field.
 """
 
@@ -69,13 +73,22 @@ class WrenchEvent:
 
 
 @dataclass(frozen=True)
+class BaseWrenchEvent:
+    """The known external wrench on the base from ``t`` on (a payload picked up, a tether):
+    ``[fx, fy, fz, τx, τy, τz]`` (N, Nm, world axes, torque about the base origin); zeros clear it."""
+
+    t: float
+    wrench: tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
 class ContactEvent:
     t: float
     contact: str
     action: ContactAction
 
 
-Event = PoseEvent | ContactEvent | WrenchEvent
+Event = PoseEvent | ContactEvent | WrenchEvent | BaseWrenchEvent
 
 
 @dataclass(frozen=True)
@@ -174,6 +187,9 @@ def _event(entry: dict, locate: _Locator, effectors: list[str] | None) -> Event:
     t = entry.get("t")
     if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t) or t < 0:
         raise ScenarioError(f"{locate('t')}: field 't' must be a time >= 0 in seconds")
+    if "base_wrench" in entry:
+        _no_unknown(entry, {"t", "base_wrench"}, locate)
+        return BaseWrenchEvent(float(t), _vector(entry, "base_wrench", 6, locate))
     if "effector" in entry and "wrench" in entry:
         _no_unknown(entry, {"t", "effector", "wrench", "duration"}, locate)
         name = _name(entry["effector"], "effector", locate, effectors)
@@ -203,7 +219,7 @@ def _event(entry: dict, locate: _Locator, effectors: list[str] | None) -> Event:
             choices = " | ".join(a.value for a in ContactAction)
             raise ScenarioError(f"{locate('action')}: field 'action' must be one of {choices}, got {entry.get('action')!r}") from None
         return ContactEvent(float(t), name, action)
-    raise ScenarioError(f"{where}: an event needs an 'effector' (pose) or a 'contact' (action) field")
+    raise ScenarioError(f"{where}: an event needs an 'effector' (pose, push), a 'contact' (action) or a 'base_wrench' field")
 
 
 def _no_unknown(entry: dict, allowed: set[str], locate: _Locator) -> None:

@@ -171,6 +171,8 @@ class SeikoQP:
         self.tau = np.zeros(self.nj)
         self.posture_target = robot.joints(self.q).copy()
         self.base_residual = np.zeros(self.nb)
+        # A known external wrench on the base [f; τ] (world axes, torque about the base origin).
+        self.base_wrench = np.zeros(6)
         # Debug / comparison switches. Plain IK = both on: contacts held and targets tracked, but
         # no balance, torque, joint-limit or contact-stability constraint (NOT safe on a robot).
         self.disable_inequalities = False
@@ -380,9 +382,13 @@ class SeikoQP:
             name: pin.getFrameJacobian(model, data, e.frame_id, LWA) for name, e in self.effectors.items()
         }
         self._fext.set_contacts(data, contacts)
+        world_wrenches = []
+        if self.nb and np.any(self.base_wrench):
+            self._fext.add_world_at_joint(1, data.oMi[1].rotation, self.base_wrench)
+            world_wrenches.append((pin.getJointJacobian(model, data, 1, LWA), self.base_wrench))
         r0 = pin.computeStaticTorque(model, data, q, self._fext.fext).copy()
         points = [(jacobians[c.name], c.contact_rotation @ c.wrench) for c in layout.points]
-        derivative = static_residual_derivative(model, data, q, self._fext, points)
+        derivative = static_residual_derivative(model, data, q, self._fext, points, world_wrenches)
         momentum_map = pin.computeCentroidalMap(model, data, q)
         self.com = data.com[0].copy()
         t1 = time.perf_counter()
@@ -451,8 +457,8 @@ class SeikoQP:
         )
 
     def _state_key(self, dt: float) -> tuple:
-        wrenches = [c.wrench for c in self.contacts]
-        return (dt, id(self._layout), self.q.tobytes(), np.concatenate(wrenches).tobytes() if wrenches else b"")
+        wrenches = [c.wrench for c in self.contacts] + [self.base_wrench]
+        return (dt, id(self._layout), self.q.tobytes(), np.concatenate(wrenches).tobytes())
 
     def build(self, dt: float) -> QPProblem:
         """The QP of the current state and targets (``prepare`` runs first if it is stale)."""

@@ -2,7 +2,7 @@
 
 At fixed ``q``, the static residual is affine in the stacked contact wrenches λ::
 
-    r(q, λ) = G(q) − B λ,   B = [ J^L_cᵀ (planes) | J^W_c,linᵀ C_c (points) ]
+    r(q, λ) = G(q) − J_bᵀ w_ext − B λ,   B = [ J^L_cᵀ (planes) | J^W_c,linᵀ C_c (points) ]
 
 Variables λ; cost ``Σ w_τ,i τ_i(λ)² + Σ_c ‖λ_c − λ_target,c‖²_{W_c}`` with τ(λ) = G_j − B_j λ;
 equality: the base rows ``G_b − B_b λ = 0``; inequalities: ``|τ(λ)| <= τ_max`` and every
@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from seiko.equilibrium import ExternalForces
 from seiko.qp_problem import QPProblem, QPSolution
 from seiko.seiko_qp import SeikoQP
 
@@ -28,7 +29,11 @@ def solve_static_id(seiko: SeikoQP) -> QPSolution:
     model, data, q = seiko.model, seiko.data, seiko.q
     nb = seiko.nb
     seiko.update_kinematics()
-    gravity = pin.computeGeneralizedGravity(model, data, q).copy()
+    # G(q) − J_bᵀ w_ext: gravity, less what the known external base wrench carries.
+    fext = ExternalForces(model)
+    if seiko.nb and np.any(seiko.base_wrench):
+        fext.add_world_at_joint(1, data.oMi[1].rotation, seiko.base_wrench)
+    gravity = pin.computeStaticTorque(model, data, q, fext.fext).copy()
     contacts = seiko.contacts
     n = sum(c.size for c in contacts)
     B = np.empty((seiko.nv, n))

@@ -691,7 +691,8 @@ def record_run(run: RunLog, preset: Preset, scenario: Scenario | None, path: str
                               quaternion_matrix(e.contact_orientation))
                 for e in effectors if e.phase is not PhaseCode.DISABLED
             ]
-            residual = checker.check(q, arrays["tau"][k], samples).base_residual
+            base_wrench = arrays["base_wrench"][k] if "base_wrench" in arrays else None
+            residual = checker.check(q, arrays["tau"][k], samples, base_wrench).base_residual
             dashboard.scalar("/plots/equilibrium/base_residual", t, residual)
         dashboard.contact_scalars(t, effectors)
     for t, text in run.summary.events:

@@ -38,9 +38,11 @@ from seiko.protocol import (
     ProtocolError,
     Sequencer,
     Status,
+    Wrench,
+    WrenchFrame,
     decode_info,
 )
-from seiko.scenario import ContactEvent, PoseEvent, Scenario, load_scenario
+from seiko.scenario import BaseWrenchEvent, ContactEvent, PoseEvent, Scenario, WrenchEvent, load_scenario
 from services import session as zsession
 
 log = logging.getLogger("seiko.operator")
@@ -69,6 +71,8 @@ class OperatorClient:
         self.holding_lease = False
         self._effector_pub = zsession.declare_publisher(session, keys.cmd_effectors, "cmd/effectors")
         self._contact_pub = zsession.declare_publisher(session, keys.cmd_contacts, "cmd/contacts")
+        self._base_wrench_pub = zsession.declare_publisher(session, keys.cmd_base_wrench, "cmd/base_wrench")
+        self._push_pubs: dict[str, zenoh.Publisher] = {}
         self._status_sub = session.declare_subscriber(keys.status, self._on_status)
         self._token = session.liveliness().declare_token(keys.alive("operator", identity))
 
@@ -151,12 +155,31 @@ class OperatorClient:
         message = EffectorCommands(self.sequencer.header(Kind.EFFECTOR_COMMANDS), commands)
         self._effector_pub.put(message.encode())
 
+    def send_base_wrench(self, wrench: np.ndarray) -> None:
+        """The known external wrench on the base (world ``[f; τ]``, torque about the base origin)."""
+        message = Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, np.asarray(wrench, dtype=float))
+        self._base_wrench_pub.put(message.encode())
+
+    def send_push(self, effector: str, wrench: np.ndarray) -> None:
+        """A push on a *simulated* robot's effector (``sim/push/<effector>``, world ``[f; τ]``):
+        what a person's hand would apply; it acts while it keeps arriving."""
+        publisher = self._push_pubs.get(effector)
+        if publisher is None:
+            publisher = self._push_pubs[effector] = zsession.declare_publisher(
+                self.session, self.keys.sim_push(effector), "wrench"
+            )
+        message = Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, np.asarray(wrench, dtype=float))
+        publisher.put(message.encode())
+
     def send_contact(self, effector: str, action: str) -> None:
         message = ContactCommand(self.sequencer.header(Kind.CONTACT_COMMAND), effector, ACTION_CODES[action])
         self._contact_pub.put(message.encode())
 
     def close(self) -> None:
-        for entity in (self._effector_pub, self._contact_pub, self._status_sub, self._token):
+        for entity in (
+            self._effector_pub, self._contact_pub, self._base_wrench_pub, *self._push_pubs.values(), self._status_sub,
+            self._token,
+        ):
             try:
                 entity.undeclare()
             except Exception:  # noqa: BLE001
@@ -177,21 +200,30 @@ class _Target:
 
 
 class ScenarioInput:
-    """A scenario in real time: absolute pose targets, contact requests at their times.
+    """A scenario in real time: absolute pose targets, contact requests, base wrenches and
+    pushes at their times.
 
     ``offset`` events are taken from the effector pose the robot reports on ``status`` when the
-    event fires.
+    event fires. A push (``wrench`` event) goes to a simulated robot on ``sim/push/<effector>``
+    every period for its duration: it is the simulation that measures it and feeds it back.
     """
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.pending = list(scenario.events)
         self.targets: dict[str, _Target] = {}
+        self.pushes: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (wrench, end time)
 
     def update(self, client: OperatorClient, elapsed: float) -> list[EffectorCommand]:
         while self.pending and self.pending[0].t <= elapsed:
             event = self.pending.pop(0)
-            if isinstance(event, ContactEvent):
+            if isinstance(event, WrenchEvent):
+                self.pushes[event.effector] = (np.array(event.wrench), event.t + event.duration)
+                log.info("t=%.2f s: push %s with %s for %.1f s", elapsed, event.effector, list(event.wrench), event.duration)
+            elif isinstance(event, BaseWrenchEvent):
+                client.send_base_wrench(np.array(event.wrench))
+                log.info("t=%.2f s: base wrench %s", elapsed, list(event.wrench))
+            elif isinstance(event, ContactEvent):
                 client.send_contact(event.contact, event.action.value)
                 if event.action.value == "enable":
                     # A contact has no pose to command: stop streaming its target.
@@ -199,6 +231,11 @@ class ScenarioInput:
                 log.info("t=%.2f s: %s %s", elapsed, event.action.value, event.contact)
             elif isinstance(event, PoseEvent):
                 self._pose(client, event, elapsed)
+        for name, (wrench, end) in list(self.pushes.items()):
+            if elapsed >= end:
+                del self.pushes[name]
+            else:
+                client.send_push(name, wrench)
         return [
             EffectorCommand(name, PoseMode.ABSOLUTE, False, target.position, target.orientation)
             for name, target in self.targets.items()

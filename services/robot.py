@@ -181,6 +181,7 @@ class RobotService:
         s, k = session, self.keys
         self._effector_sub = s.declare_subscriber(k.cmd_effectors, zenoh.handlers.RingChannel(64))
         self._contact_sub = s.declare_subscriber(k.cmd_contacts, zenoh.handlers.FifoChannel(1024))
+        self._base_wrench_sub = s.declare_subscriber(k.cmd_base_wrench, zenoh.handlers.FifoChannel(64))
         self._joints_sub = s.declare_subscriber(k.joints_state, zenoh.handlers.RingChannel(1))
         self._wrench_sub = s.declare_subscriber(k.wrench_all, zenoh.handlers.RingChannel(64))
         self._wrenches: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
@@ -306,6 +307,7 @@ class RobotService:
     def tick(self, dt: float) -> None:
         now = time.perf_counter()
         self.poll_contacts()
+        self.poll_base_wrench()
         fresh = self.poll_effector_commands()
         if fresh is not None:
             self.command_ages.append(time.time() - fresh.header.stamp)
@@ -337,7 +339,10 @@ class RobotService:
             self.fault(result.fault or "step failed")
             self.publish_held()
             return
-        report = self.checker.check(self.retargeter.seiko.q, self.retargeter.seiko.tau, self.retargeter.contact_samples())
+        report = self.checker.check(
+            self.retargeter.seiko.q, self.retargeter.seiko.tau, self.retargeter.contact_samples(),
+            self.retargeter.base_wrench,
+        )
         if not report.feasible and not self.config.plain_ik:
             self.infeasible += 1
             self.fault("feasibility check failed: " + report.summary())
@@ -389,7 +394,7 @@ class RobotService:
             self.sequencer.header(Kind.REFERENCE),
             command.header.seq if command else 0,
             command.header.stamp if command else 0.0,
-            ref.q, ref.v, ref.tau, ref.joint_positions_ahead, effectors,
+            ref.q, ref.v, ref.tau, ref.joint_positions_ahead, effectors, ref.base_wrench,
         )
 
     # --- commands ----------------------------------------------------------------------------------
@@ -474,6 +479,29 @@ class RobotService:
                 self.reject(f"{action.value} {command.effector}: {reason}")
             else:
                 self.events.append(f"{action.value} {command.effector} requested by {header.sender}")
+
+    def poll_base_wrench(self) -> None:
+        """The operator's known external base wrench (a payload, a tether): lease holder only."""
+        while (sample := self._base_wrench_sub.try_recv()) is not None:
+            payload = sample.payload.to_bytes()
+            header = self._accept_header(payload, "cmd/base_wrench", Kind.WRENCH)
+            if header is None:
+                continue
+            try:
+                message = Wrench.decode(payload)
+            except ProtocolError as error:
+                self.reject(f"invalid cmd/base_wrench: {error}")
+                continue
+            self.last_seq[(header.sender, "cmd/base_wrench")] = header.seq
+            wrench = message.wrench
+            if message.frame is WrenchFrame.LOCAL:
+                rotation = pin.Quaternion(self.retargeter.seiko.q[3:7]).toRotationMatrix()
+                wrench = np.concatenate((rotation @ wrench[:3], rotation @ wrench[3:]))
+            reason = self.retargeter.set_base_wrench(wrench)
+            if reason:
+                self.reject(f"cmd/base_wrench: {reason}")
+            else:
+                self.events.append(f"base wrench {np.round(wrench, 1).tolist()} set by {header.sender}")
 
     def poll_wrenches(self, now: float) -> None:
         """Measured external wrenches (sensors, simulation) feed the admittance of free effectors."""
@@ -588,7 +616,8 @@ class RobotService:
 
     def close(self) -> None:
         for entity in (
-            self._effector_sub, self._contact_sub, self._joints_sub, self._wrench_sub, self._reference_pub, self._status_pub,
+            self._effector_sub, self._contact_sub, self._base_wrench_sub, self._joints_sub, self._wrench_sub,
+            self._reference_pub, self._status_pub,
             self._info_queryable, self._control_queryable, self._liveliness_sub, self._token,
         ):
             try:

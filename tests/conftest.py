@@ -53,7 +53,9 @@ def step_checked() -> StepChecked:
                 on_step(retargeter)
             result = retargeter.update(DT)
             assert result.ok, f"t={retargeter.time:.3f}: {result.fault}"
-            report = checker.check(retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples())
+            report = checker.check(
+                retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples(), retargeter.base_wrench
+            )
             assert report.feasible, f"t={retargeter.time:.3f}: {report.summary()}"
             reports.append(report)
         return reports

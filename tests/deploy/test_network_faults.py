@@ -71,7 +71,7 @@ def check_references(references: list[Received]) -> dict[str, float]:
     checker = FeasibilityChecker(TALOS.robot())
     for received in references:
         reference = received.reference
-        report = checker.check(reference.q, reference.tau, contact_samples(TALOS, reference))
+        report = checker.check(reference.q, reference.tau, contact_samples(TALOS, reference), reference.base_wrench)
         assert report.feasible, f"reference {reference.header.seq}: {report.summary()}"
     command_seq = [r.reference.command_seq for r in references]
     assert all(b >= a for a, b in zip(command_seq, command_seq[1:])), "a command was applied after a newer one"

@@ -161,3 +161,28 @@ def test_centroidal_map_rows_are_linear_then_angular(talos_robot, posture):
     # The linear part is the mass times the CoM velocity.
     pin.centerOfMass(model, data, posture, v)
     assert np.allclose((Ag @ v)[:3], talos_robot.mass * data.vcom[0], atol=1e-9)
+
+
+def test_a_world_fixed_base_wrench_adds_its_rotation_terms(talos_robot: Robot, posture):
+    """A known external wrench on the base (a payload: fixed in the world, not in the base frame)
+    differentiates with ``J_linᵀ[f]×J_ang + J_angᵀ[τ]×J_ang`` subtracted; without it the
+    derivative is off by tens of N."""
+    model = talos_robot.model
+    data = model.createData()
+    wrench = np.array([10.0, -20.0, -80.0, 4.0, -5.0, 6.0])
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        fext = ExternalForces(model)
+        pin.forwardKinematics(model, data, q)
+        fext.add_world_at_joint(1, data.oMi[1].rotation, wrench)
+        return static_residual(model, data, q, fext)
+
+    fext = ExternalForces(model)
+    pin.computeJointJacobians(model, data, posture)
+    fext.add_world_at_joint(1, data.oMi[1].rotation, wrench)
+    jacobian = pin.getJointJacobian(model, data, 1, LWA).copy()
+    expected = finite_difference(talos_robot, posture, residual)
+    analytic = static_residual_derivative(model, data, posture, fext, [], [(jacobian, wrench)])
+    assert np.abs(analytic - expected).max() < 1e-5
+    local_fixed = static_residual_derivative(model, data, posture, fext, [])
+    assert np.abs(local_fixed - expected).max() > 1.0

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from zenoh.ext import UInt8, UInt64, z_deserialize, z_serialize
 
 from seiko.protocol import (
+    SCHEMA_VERSION,
     ContactActionCode,
     ContactCommand,
     ControlAction,
@@ -89,13 +90,14 @@ def test_every_message_round_trips(message):
 def test_the_encoding_is_zenoh_ext_serialization():
     """A Rust/C++/Python zenoh-ext client reads our bytes, and we read theirs."""
     ours = ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactActionCode.DISABLE).encode()
-    theirs = z_serialize((UInt8(1), UInt8(2), UInt64(42), 1765500000.25, "alice", "right_foot", UInt8(1))).to_bytes()
+    theirs = z_serialize((UInt8(SCHEMA_VERSION), UInt8(2), UInt64(42), 1765500000.25, "alice", "right_foot", UInt8(1))).to_bytes()
     assert ours == theirs
     typ = tuple[UInt8, UInt8, UInt64, float, str, UInt64, float, list[float], list[float], list[float], list[float],
-                list[tuple[str, UInt8, list[float], list[float], list[float], list[float]]]]
+                list[float], list[tuple[str, UInt8, list[float], list[float], list[float], list[float]]]]
     fields = z_deserialize(typ, zenoh.ZBytes(reference().encode()))
     assert fields[4] == "alice" and fields[5] == 7 and fields[7] == list(np.arange(35.0))
-    assert fields[11][0][0] == "left_foot" and fields[11][0][2] == list(np.arange(6.0))
+    assert fields[11] == list(np.zeros(6))  # the base wrench
+    assert fields[12][0][0] == "left_foot" and fields[12][0][2] == list(np.arange(6.0))
 
 
 def test_sequencer_numbers_increase_and_stamp_the_time():

@@ -108,3 +108,29 @@ def test_freezing_holds_a_robot_resting_on_a_feasibility_boundary_still(talos):
     for _ in range(int(1.5 / DT)):
         assert talos.update(DT).ok
     assert np.abs(talos.seiko.q - resting).max() < 1e-4
+
+
+def test_a_payload_on_the_base_is_ramped_into_the_equilibrium(talos, step_checked):
+    """A known 100 N load on the base (world -z): the feet take it over at the preset's 20 N/s,
+    every state in equilibrium with the wrench it was solved for, then carry m g + 100 N."""
+    weight = talos.robot.mass * 9.81
+    feet = [talos.seiko.effectors[name] for name in ("left_foot", "right_foot")]
+    step_checked(talos, 2.0)  # past the start-up fade-in, which slows every change down
+    assert sum(f.normal_force for f in feet) == pytest.approx(weight, rel=1e-5)
+    assert talos.set_base_wrench(np.array([0.0, 0.0, -100.0, 0.0, 0.0, 0.0])) is None
+    loads = []
+    step_checked(talos, 1.0, on_step=lambda r: loads.append(r.base_wrench[2]))
+    # 20 N/s: after 1 s a fifth of the load is in the equilibrium, no more.
+    assert -loads[-1] == pytest.approx(20.0, abs=0.1)
+    assert np.max(np.abs(np.diff(loads))) <= 20.0 * DT + 1e-9
+    step_checked(talos, 4.5)
+    assert talos.base_wrench[2] == -100.0
+    assert sum(f.normal_force for f in feet) == pytest.approx(weight + 100.0, rel=1e-3)
+    assert talos.reference().base_wrench[2] == -100.0
+
+
+def test_absurd_base_wrenches_are_refused(talos):
+    assert "finite" in talos.set_base_wrench(np.array([np.nan, 0, 0, 0, 0, 0]))
+    assert "beyond" in talos.set_base_wrench(np.array([0, 0, -1e6, 0, 0, 0]))
+    assert "6 finite" in talos.set_base_wrench(np.zeros(5))
+    assert np.all(talos.base_wrench_command == 0.0)

@@ -196,5 +196,5 @@ def contact_samples(preset: Preset, reference: Reference) -> list[ContactSample]
 def assert_feasible(checker: FeasibilityChecker, preset: Preset, references) -> None:
     """Every received ``(time, reference)`` passes the independent feasibility check."""
     for _, reference in references:
-        report = checker.check(reference.q, reference.tau, contact_samples(preset, reference))
+        report = checker.check(reference.q, reference.tau, contact_samples(preset, reference), reference.base_wrench)
         assert report.feasible, report.summary()
