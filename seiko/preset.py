@@ -65,10 +65,18 @@ class EffectorSpec:
     weight_push: float = 1e4
     normal: tuple[float, float, float] | None = None  # world contact normal (points)
     admittance: AdmittanceParams | None = None  # None: the defaults of the contact kind
+    touchdown_force: float | None = None  # N (seiko.touchdown); None: the kind's default; 0: off
 
     @property
     def admittance_params(self) -> AdmittanceParams:
         return self.admittance if self.admittance is not None else AdmittanceParams.for_contact(self.contact)
+
+    @property
+    def touchdown_threshold(self) -> float:
+        """Force (N) along the contact normal that counts as touching a surface; 0: never."""
+        if self.touchdown_force is not None:
+            return self.touchdown_force
+        return 30.0 if self.is_plane else 5.0
 
     @property
     def is_plane(self) -> bool:

@@ -6,8 +6,9 @@ Per ``update(dt)``:
    and push mode;
 2. command filters: an enabled contact's filter is held at its contact pose; a free effector's
    target is the filtered operator command (absolute target or clutch-relative tracker pose,
-   plus an optional velocity command), bounded to spheres around the *current* effector pose,
-   then low-passed and limited in velocity and acceleration;
+   plus an optional velocity command and the admittance of a measured push), bounded to
+   spheres around the *current* effector pose, then low-passed and limited in velocity and
+   acceleration — and kept from pushing into a surface it has touched (``seiko.touchdown``);
 3. one SEIKO QP. If it fails, the state is held (zero velocity, last feasible q, λ, τ) and the
    failure is reported: ``update`` never raises for a numerical reason;
 4. the 2 s fade-in after reset scales the solution (v, λ̇, τ̇) from 0 to 1;
@@ -41,6 +42,7 @@ from seiko.robot import Robot
 from seiko.seiko_qp import SeikoQP, StepTimings
 from seiko.solvers import DEFAULT_SOLVER, QPSolver
 from seiko.static_id import solve_static_id
+from seiko.touchdown import Touchdown, detect
 
 log = logging.getLogger(__name__)
 
@@ -139,6 +141,7 @@ class Retargeter:
         self.offsets = {name: (np.zeros(3), np.eye(3)) for name in self.seiko.effectors}
         self.base_wrench_command = np.zeros(6)
         self.base_wrench = np.zeros(6)  # the one the last step's equilibrium holds
+        self.touchdowns: dict[str, Touchdown] = {}  # free effectors resting on a surface
         self.admittance_enabled = True
         self._held: set[str] = set()  # contacts whose filter is held at the contact pose
         self.dt_ahead = dt_ahead
@@ -178,6 +181,7 @@ class Retargeter:
             self.external_wrenches[name] = np.zeros(6)
             self.offsets[name] = (np.zeros(3), np.eye(3))
         self._held.clear()
+        self.touchdowns.clear()
         seiko.base_wrench = self.base_wrench_command.copy()  # at rest, the static ID balances it at once
         self.base_wrench = seiko.base_wrench.copy()
         for spec in self.preset.effectors:
@@ -259,6 +263,7 @@ class Retargeter:
                 self.commands[name] = None
                 self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
                 self.offsets[name] = (np.zeros(3), np.eye(3))
+                self.touchdowns.pop(name, None)
         elif action is ContactAction.DISABLE:
             reason = self.switching.request_disable(name, self.time)
         else:
@@ -317,8 +322,11 @@ class Retargeter:
             center_p, center_R = seiko.effector_pose(name)
             command = self.commands[name]
             v_lin, v_ang = self.velocity_commands[name]
+            touchdown = self._touchdown(name, center_p, center_R, events)
             if self.admittance_enabled and np.any(self.external_wrenches[name]):
                 a_lin, a_ang = admittance_velocity(self.external_wrenches[name], effector.spec.admittance_params)
+                if touchdown is not None:
+                    a_lin = touchdown.tangential(a_lin)
                 v_lin, v_ang = v_lin + a_lin, v_ang + a_ang
             if command is None:
                 raw_p, raw_R, relative, clutch = center_p, center_R, True, False
@@ -332,6 +340,8 @@ class Retargeter:
             effector.target_position, effector.target_rotation = flt.update(
                 dt, clutch, raw_p, raw_R, v_lin, v_ang, center_p, center_R
             )
+            if touchdown is not None:
+                effector.target_position = touchdown.clamp(effector.target_position)
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
         try:
             step = seiko.solve(dt)
@@ -352,6 +362,26 @@ class Retargeter:
         if prepare_next:
             self.prepare(dt)
         return UpdateResult(True, None, events, step.timings, step.iterations)
+
+    def _touchdown(self, name: str, position: np.ndarray, rotation: np.ndarray, events: list[str]) -> Touchdown | None:
+        """The free effector's touchdown (``seiko.touchdown``): detected on its measured wrench,
+        kept until it leaves the surface or its contact is made."""
+        current = self.touchdowns.get(name)
+        if current is not None:
+            if not current.left(position):
+                return current
+            del self.touchdowns[name]
+            events.append(f"{name}: off the surface")
+        spec = self.seiko.effectors[name].spec
+        wrench = self.external_wrenches[name]
+        if spec.touchdown_threshold <= 0.0 or not np.any(wrench):
+            return None
+        normal = np.asarray(spec.normal, dtype=float) if spec.normal is not None else rotation[:, 2]
+        touchdown = detect(wrench, normal / np.linalg.norm(normal), spec.touchdown_threshold, position)
+        if touchdown is not None:
+            self.touchdowns[name] = touchdown
+            events.append(f"{name}: touchdown ({touchdown.force:.0f} N): it pushes no deeper until the contact is made")
+        return touchdown
 
     def _ramp_base_wrench(self, dt: float) -> None:
         """Move the base wrench of the next steps toward the command, at the preset's rates
