@@ -111,12 +111,14 @@ class SupportSpec:
 
     ``com_margin``: the least distance (m) the centre of mass keeps from the edges of the support
     polygon — the QP keeps it, the feasibility check verifies it, and a contact whose release
-    would leave less room is not released. ``com_pull_weight``: weight of the CoM task that,
-    while a contact unloads, moves the CoM over the support that will remain.
+    would leave less room is not released. ``com_pull_weight``, ``com_pull_speed`` (m/s): weight
+    and speed of the CoM task that, while a contact unloads, moves the CoM over the support that
+    will remain (slowly: a quasi-static model, a robot with inertia).
     """
 
     com_margin: float = 0.01
     com_pull_weight: float = 1e5
+    com_pull_speed: float = 0.02
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,8 @@ Balance on flat ground (beyond the reference; ``seiko.support``): the CoM ``c`` 
 ``m`` from the edges ``A c <= b`` of the support polygon, as a barrier like the joint limits,
 ``A J_c,xy v <= k · max(b − m − A c, 0) / dt`` — for the polygon of every enabled contact and,
 while contacts unload, for the polygon of those that will remain, toward which a CoM task
-``J_c,xy v = clampNorm(c* − c)/dt`` pulls it (``c*`` the nearest point with the margin).
+``J_c,xy v = clampNorm(c* − c, s·dt)/dt`` pulls it at speed ``s`` at most (``c*`` the nearest
+point with the margin).
 """
 
 from __future__ import annotations
@@ -196,7 +197,7 @@ class SeikoQP:
         self.com_margin = support.com_margin
         self.w_com_pull = support.com_pull_weight
         self.support_gain = 0.1  # as the joint-limit barrier: a step covers 1/10 of the room left
-        self.com_pull_clamp = 0.01  # m, norm clamp of the CoM error per step
+        self.com_pull_speed = support.com_pull_speed  # m/s
         self.mass = pin.computeTotalMass(self.model)
         self.com = np.zeros(3)
 
@@ -498,7 +499,7 @@ class SeikoQP:
         if layout.pull is not None:
             # A little beyond the margin, so that the release condition is met, not approached.
             goal = layout.pull.nearest_inside(self.com, self.com_margin + 0.003)
-            b[row : row + 2] = clamp_norm(goal - self.com[:2], self.com_pull_clamp)
+            b[row : row + 2] = clamp_norm(goal - self.com[:2], self.com_pull_speed * dt)
             row += 2
         b[:row] *= inv_dt
         b[row:] = -inv_dt * self._r0_joint
