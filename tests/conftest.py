@@ -24,6 +24,11 @@ def talos_robot(talos_preset: Preset) -> Robot:
     return talos_preset.robot()
 
 
+@pytest.fixture(scope="session")
+def go2_preset() -> Preset:
+    return load_preset("go2")
+
+
 @pytest.fixture
 def talos(talos_preset: Preset, talos_robot: Robot) -> Retargeter:
     """A Talos retargeter, reset in its default posture (feet in contact)."""

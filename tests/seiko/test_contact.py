@@ -3,10 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from seiko.contact import plane_stability_matrix, point_stability_matrix, stability_bounds
+from seiko.contact import (
+    plane_stability_matrix,
+    point_stability_matrix,
+    pyramid_friction,
+    stability_bounds,
+    stability_matrix,
+)
 
 MU, X, Y = 0.6, 0.04, 0.03
 PLANE = plane_stability_matrix(MU, X, Y)
@@ -71,3 +78,55 @@ def test_point_pyramid():
 
     assert ok([4.0, -5.0, 10.0]) and ok([0.0, 0.0, 150.0])
     assert not ok([5.1, 0.0, 10.0]) and not ok([0.0, 0.0, 9.9]) and not ok([0.0, 0.0, 151.0])
+
+
+def _effector_cone(contact: str, safety: float = 0.9):
+    from seiko.preset import EffectorSpec
+
+    spec = EffectorSpec("e", "frame", contact, friction=0.6, friction_safety=safety)
+    M = stability_matrix(spec)
+    lower, upper = stability_bounds(M.shape[0], 0.0, np.inf)
+    return spec, M, lower, upper
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.sampled_from(["point", "plane"]),
+    st.floats(1.0, 500.0),
+    st.floats(-1.0, 1.0),
+    st.floats(-1.0, 1.0),
+)
+def test_every_force_the_qp_allows_is_inside_coulombs_cone_with_the_safety_factor(contact, fn, a, b):
+    """The QP's friction pyramid is inscribed in ‖f_t‖ <= safety · μ · f_n: anything it
+    accepts — its corners included — holds, where the reference's pyramid reaches √2 μ f_n."""
+    spec, M, lower, upper = _effector_cone(contact)
+    mu_p = pyramid_friction(spec)
+    force = np.array([a * mu_p * fn, b * mu_p * fn, fn])
+    wrench = force if contact == "point" else np.concatenate((force, np.zeros(3)))
+    rows = M @ wrench
+    assert np.all(rows >= lower - 1e-9) and np.all(rows <= upper + 1e-9)
+    assert np.hypot(force[0], force[1]) <= spec.coulomb_friction * fn * (1.0 + 1e-12)
+
+
+def test_the_pyramid_corner_touches_the_cone_and_the_full_mu_corner_is_refused():
+    spec, M, lower, upper = _effector_cone("point", safety=1.0)
+    fn = 100.0
+    corner = np.array([1.0, 1.0, 0.0]) * spec.friction * fn / np.sqrt(2.0) + [0.0, 0.0, fn]
+    assert np.hypot(*corner[:2]) == pytest.approx(spec.friction * fn)  # on Coulomb's cone
+    assert np.all(M @ corner >= lower - 1e-9)
+    outer = np.array([spec.friction * fn, spec.friction * fn, fn])  # the reference's corner: √2 μ f_n
+    assert np.any(M @ outer < lower - 1e-9)
+
+
+def test_the_yaw_rows_use_the_inscribed_pyramid():
+    """A pure yaw torque is held up to μ_p (X + Y) f_n, not μ (X + Y) f_n."""
+    spec, M, lower, upper = _effector_cone("plane")
+    mu_p = pyramid_friction(spec)
+    X, Y = spec.cop_half_size
+    fn = 400.0
+
+    def ok(tz):
+        rows = M @ np.array([0.0, 0.0, fn, 0.0, 0.0, tz])
+        return bool(np.all(rows >= lower - 1e-9) and np.all(rows <= upper + 1e-9))
+
+    assert ok(0.99 * mu_p * (X + Y) * fn) and not ok(1.01 * mu_p * (X + Y) * fn)

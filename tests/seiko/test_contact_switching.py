@@ -6,8 +6,11 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from seiko.contact import ContactPhase
+from seiko.feasibility import FeasibilityChecker
 from seiko.preset import load_preset
 from seiko.retargeter import Retargeter
 
@@ -135,3 +138,30 @@ def test_enabling_a_hand_loads_it_to_its_minimum_then_push_mode_raises_the_force
     assert hand.normal_force > before + 10.0
     assert talos.request_contact("left_hand", "push_off") is None
     assert np.all(hand.wrench_target == 0.0)
+
+
+@settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(["lf_foot", "rf_foot", "lh_foot", "rh_foot"]), st.sampled_from(["enable", "disable"]),
+                  st.integers(1, 600)),
+        min_size=1, max_size=8,
+    )
+)
+def test_random_contact_commands_never_leave_a_quadruped_on_fewer_than_three_feet(go2_preset, commands):
+    """Whatever the operator asks, in whatever order and timing: at least three feet hold the
+    Go2 (and three will, once the unloading ones are gone), every state stays feasible — the CoM
+    margin over the support included."""
+    go2 = Retargeter(go2_preset, fade_in=0.2)
+    assert go2.reset()
+    checker = FeasibilityChecker(go2.robot, com_margin=go2_preset.support.com_margin)
+    for foot, action, steps in commands:
+        go2.request_contact(foot, action)  # refusals are expected; exceptions are not
+        for _ in range(steps):
+            result = go2.update(DT)
+            assert result.ok, result.fault
+            contacts = go2.seiko.contacts
+            assert len(contacts) >= 3
+            assert sum(not c.releasing for c in contacts) >= 3
+            report = checker.check(go2.seiko.q, go2.seiko.tau, go2.contact_samples(), go2.base_wrench)
+            assert report.feasible, f"after {commands}: {report.summary()}"

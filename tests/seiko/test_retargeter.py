@@ -134,3 +134,27 @@ def test_absurd_base_wrenches_are_refused(talos):
     assert "beyond" in talos.set_base_wrench(np.array([0, 0, -1e6, 0, 0, 0]))
     assert "6 finite" in talos.set_base_wrench(np.zeros(5))
     assert np.all(talos.base_wrench_command == 0.0)
+
+
+def test_a_pose_command_for_a_contact_is_refused_and_never_acts_later(step_checked):
+    """Go2: a +10 cm target sent while the foot is a contact must not lift it by itself once
+    the contact is released (it used to be stored and executed: 9.8 cm)."""
+    from seiko.preset import load_preset
+
+    go2 = Retargeter(load_preset("go2"))
+    assert go2.reset()
+    start, _ = go2.effector_pose("rf_foot")
+    reason = go2.set_pose_target("rf_foot", start + np.array([0.0, 0.0, 0.10]))
+    assert reason is not None and "contact" in reason
+    assert go2.request_contact("rf_foot", "disable") is None
+    # Still a contact while it unloads: refused too.
+    assert go2.set_pose_target("rf_foot", start + np.array([0.0, 0.0, 0.10])) is not None
+    step_checked(go2, 3.0)
+    assert not go2.seiko.effectors["rf_foot"].enabled
+    step_checked(go2, 2.0)
+    # Where it was released, within the posture trade-off of a free foot (2 mm), not 10 cm up.
+    assert np.linalg.norm(go2.effector_pose("rf_foot")[0] - start) < 5e-3
+    # Now free, it takes commands.
+    assert go2.set_pose_target("rf_foot", start + np.array([0.0, 0.0, 0.05])) is None
+    step_checked(go2, 2.0)
+    assert go2.effector_pose("rf_foot")[0][2] - start[2] == pytest.approx(0.05, abs=5e-3)

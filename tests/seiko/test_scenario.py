@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -76,23 +78,75 @@ def test_the_shipped_example_scenario_parses():
 
 
 def test_an_unknown_scenario_name_lists_the_shipped_ones():
-    with pytest.raises(FileNotFoundError, match=r"'nope'; shipped: \['go2_step', 'talos_reach_contact_lift'\]"):
+    with pytest.raises(FileNotFoundError, match=r"'nope'; shipped: \['go2_crawl', 'go2_step', 'talos_lean_on_wall'"):
         load_scenario("nope")
+
+
+TEST_SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIOS = [*available_scenarios(), *sorted(str(p) for p in TEST_SCENARIOS.glob("*.toml"))]
+_runs: dict[str, object] = {}
+
+
+def offline_run(name: str):
+    """Each scenario runs offline once per session: several tests read its log."""
+    if name not in _runs:
+        scenario = load_scenario(name)
+        _runs[name] = (scenario, run_scenario(scenario, load_preset(scenario.robot)))
+    return _runs[name]
 
 
 @pytest.mark.parametrize("name", available_scenarios())
 def test_every_shipped_scenario_runs_offline_feasibly_and_does_what_it_says(name):
     """No failed QP, no violation, and every contact switch it asks for completes."""
-    scenario = load_scenario(name)
+    scenario, run = offline_run(name)
     preset = load_preset(scenario.robot)
     parse_scenario(scenario_path(name).read_text(), effectors=preset.effector_names)  # names exist
-    summary = run_scenario(scenario, preset).summary
+    summary = run.summary
     assert summary.failed_steps == 0 and summary.infeasible_steps == 0
     happened = [text for _, text in summary.events]
     for event in scenario.events:
         if isinstance(event, ContactEvent):
             done = "contact enabled" if event.action is ContactAction.ENABLE else "contact released"
             assert f"{event.contact}: {done}" in happened, happened
+
+
+@pytest.mark.parametrize("name", SCENARIOS, ids=lambda n: Path(n).stem)
+def test_every_logged_contact_force_is_inside_coulombs_cone_with_the_safety_factor(name):
+    """From the NPZ log alone, as an outside checker would: ‖f_t‖ <= mu_coulomb · f_n (the
+    preset's friction safety factor times μ, given in the meta) for every enabled contact at
+    every step, with the normal the log carries."""
+    _, run = offline_run(name)
+    arrays = run.arrays
+    meta = json.loads(str(arrays["meta"]))
+    checked = 0
+    for effector, info in meta["effectors"].items():
+        enabled = arrays[f"enabled__{effector}"]
+        wrench, normal = arrays[f"wrench__{effector}"][enabled], arrays[f"normal__{effector}"][enabled]
+        if info["contact"] == "plane":
+            force = wrench[:, :3]  # local to the contact frame: the normal is z
+            fn, ft = force[:, 2], np.linalg.norm(force[:, :2], axis=1)
+        else:
+            fn = np.einsum("ij,ij->i", wrench, normal)
+            ft = np.linalg.norm(wrench - fn[:, None] * normal, axis=1)
+        assert np.allclose(np.linalg.norm(normal, axis=1), 1.0)
+        assert np.all(fn >= -1e-6), effector
+        assert info["mu_coulomb"] == pytest.approx(info["mu"] * info["friction_safety"]) and info["friction_safety"] < 1.0
+        excess = ft - info["mu_coulomb"] * fn
+        assert np.all(excess <= 1e-6), f"{effector}: {excess.max():.3g} N beyond the cone"
+        checked += int(enabled.sum())
+    assert checked > 0
+
+
+def test_lifting_two_feet_of_a_quadruped_is_refused_and_reported():
+    _, run = offline_run(str(TEST_SCENARIOS / "go2_lift_two_feet.toml"))
+    summary = run.summary
+    events = [text for _, text in summary.events]
+    refusals = [e for e in events if e.startswith("rejected disable lh_foot") and "line" in e]
+    assert len(refusals) == 2, events
+    assert "lf_foot: contact released" in events and "lf_foot: contact enabled" in events
+    assert summary.infeasible_steps == 0 and summary.min_com_margin >= 0.02 - 2e-3
+    enabled = np.array([run.arrays[f"enabled__{f}"] for f in ("lf_foot", "rf_foot", "lh_foot", "rh_foot")])
+    assert enabled.sum(axis=0).min() == 3  # never fewer than three feet
 
 
 def test_an_offline_run_logs_every_step_and_stays_feasible(talos_preset):
