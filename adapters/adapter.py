@@ -13,6 +13,10 @@ An adapter runs a fixed-rate loop around a *backend* (a simulated robot or hardw
 It declares ``alive/adapter/<id>`` and records the end-to-end latency of every operator command:
 the time from the command's send stamp to the arrival of the first reference carrying it.
 
+In lock-step (a simulator, ``AdapterConfig.lockstep``) the loop does not follow the clock: it
+steps once per reference and the robot service ticks once per joint state, so the simulated
+robot and SEIKO advance together at whatever speed the machine allows.
+
 Simulators also take pushes: a ``Wrench`` streamed on ``sim/push/<effector>`` is applied on that
 effector while it keeps arriving (a person pushing the simulated robot, for tests and demos).
 """
@@ -65,6 +69,11 @@ class AdapterConfig:
     rate: float = 1000.0  # Hz
     watchdog_timeout: float = 0.1  # s
     identity: str = "adapter"
+    # Lock-step (simulators): step once per reference, the robot service ticking once per joint
+    # state (``seiko robot --lockstep``), instead of both following the clock. A reference that
+    # does not come within ``lockstep_timeout`` s (wall) lets the simulation step on, holding.
+    lockstep: bool = False
+    lockstep_timeout: float = 2.0
 
 
 class AdapterNode:
@@ -87,6 +96,7 @@ class AdapterNode:
         self.sequencer = Sequencer(f"adapter/{config.identity}")
         self._lock = threading.Lock()
         self._latest: tuple[bytes, float] | None = None
+        self._arrived = threading.Event()
         self.latencies: deque[float] = deque(maxlen=200_000)
         self._last_command_seq = 0
         self.received = 0
@@ -112,6 +122,7 @@ class AdapterNode:
         arrival = time.time()
         with self._lock:
             self._latest = (sample.payload.to_bytes(), arrival)
+        self._arrived.set()
 
     def _take_reference(self) -> Reference | None:
         with self._lock:
@@ -197,8 +208,16 @@ class AdapterNode:
     def run(self, stop: threading.Event) -> dict:
         loop = RateLoop(self.config.rate)
         dt = 1.0 / self.config.rate
+        waited = 0
         while not stop.is_set():
-            loop.wait()
+            if self.config.lockstep:
+                # Each tick publishes the state the robot answers; step when the answer is here.
+                if not self._arrived.wait(self.config.lockstep_timeout):
+                    waited += 1
+                self._arrived.clear()
+                loop.mark()
+            else:
+                loop.wait()
             try:
                 self.tick(dt)
             except Exception:  # noqa: BLE001 - keep driving; the watchdog makes it safe
@@ -213,6 +232,7 @@ class AdapterNode:
             "commands_seen": len(self.latencies),
             "latency_ms": [latency50 * 1e3, latency99 * 1e3],
             "period_jitter_p99_us": loop.jitter_p99() * 1e6,
+            "lockstep_timeouts": waited,
         }
 
     def close(self) -> None:

@@ -64,6 +64,15 @@ class RateLoop:
         self.ticks += 1
         return start
 
+    def mark(self) -> float:
+        """Count a tick that something else triggered (lock-step: the simulator's state), now."""
+        start = time.perf_counter()
+        if self._last_start is not None:
+            self.periods.append(start - self._last_start)
+        self._last_start = start
+        self.ticks += 1
+        return start
+
     def shift(self, delta: float) -> None:
         """Move every future tick by ``delta`` seconds (later when positive)."""
         self._deadline += delta

@@ -24,6 +24,7 @@ from adapters.can.joint_map import load_joint_map
 from seiko.preset import load_preset
 from seiko.protocol import Keys
 from services import session as zsession
+from services import summary as summaries
 
 log = logging.getLogger("seiko.adapter")
 
@@ -83,8 +84,7 @@ def run_can(args: argparse.Namespace) -> int:
         driver.disable()
         driver.stop()
         zsession.close_session(session)
-    log.info("CAN adapter stopped: %s", json.dumps({k: v for k, v in summary.items() if k != "driver"}))
+    log.info("CAN adapter stopped: %s", summaries.dumps({k: v for k, v in summary.items() if k != "driver"}))
     if args.summary:
-        with open(args.summary, "w") as handle:
-            json.dump(summary, handle, indent=2, default=str)
+        summaries.write(args.summary, summary)
     return 0

@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import signal
 import threading
@@ -17,6 +16,7 @@ from seiko.preset import load_preset
 from seiko.protocol import Keys
 from services import adapter_can
 from services import session as zsession
+from services import summary as summaries
 
 log = logging.getLogger("seiko.adapter")
 
@@ -38,6 +38,9 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
                         help="mujoco: exit S seconds (simulated) after the robot falls")
     parser.add_argument("--rate", type=float, default=1000.0, help="loop rate, Hz (default: 1000)")
     parser.add_argument("--watchdog", type=float, default=0.1, help="s without a reference before holding")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="step the simulation once per reference, with the robot service in lock-step "
+                             "(seiko robot --lockstep), instead of in real time")
     parser.add_argument("--name", default="sim", help="adapter identity (default: sim)")
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
     zsession.add_arguments(parser, robot_side=False)
@@ -53,7 +56,7 @@ def main(args: argparse.Namespace) -> int:
         from seiko.scenario import load_scenario
 
         props = load_scenario(args.scenario).props if args.scenario else ()
-        backend = standing_backend(preset, props, clock=time.perf_counter)
+        backend = standing_backend(preset, props, clock=None if args.lockstep else time.perf_counter)
     else:
         from adapters.sim.kinematic import KinematicBackend
 
@@ -72,7 +75,7 @@ def main(args: argparse.Namespace) -> int:
         model.lowerPositionLimit[robot.nq_base :],
         model.upperPositionLimit[robot.nq_base :],
         model.velocityLimit[robot.nv_base :],
-        AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name),
+        AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name, lockstep=args.lockstep),
     )
     try:
         summary = node.run(stop)
@@ -81,10 +84,9 @@ def main(args: argparse.Namespace) -> int:
         zsession.close_session(session)
     if args.backend == "mujoco":
         summary["sim"] = backend.summary()
-    log.info("adapter stopped: %s", json.dumps(summary))
+    log.info("adapter stopped: %s", summaries.dumps(summary))
     if args.summary:
-        with open(args.summary, "w") as handle:
-            json.dump(summary, handle, indent=2)
+        summaries.write(args.summary, summary)
     return 0
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +23,9 @@ ADAPTER_RATE = "500"  # Hz: one tick per reference; the physics substeps at 2 kH
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_argument(parser)
+    parser.add_argument("--lockstep", action="store_true",
+                        help="simulate in lock-step with the robot service (reproducible on a loaded machine) "
+                             "instead of in real time")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -36,7 +38,9 @@ def main(args: argparse.Namespace) -> int:
     runs = {}
     for label, robot_args in (("SEIKO", []), ("plain IK", ["--plain-ik"])):
         print(f"  running {label} ...", flush=True)
-        run = run_physics(scenario_path, scenario.robot, scenario.duration, robot_args, workdir / label.replace(" ", "_"))
+        run = run_physics(
+            scenario_path, scenario.robot, scenario.duration, robot_args, workdir / label.replace(" ", "_"), args.lockstep
+        )
         if run is None:
             return 1
         runs[label] = run.balance
@@ -57,16 +61,25 @@ class PhysicsRun:
         return self.sim["balance"]
 
 
-def run_physics(scenario_path: Path, preset: str, duration: float, robot_args: list[str], workdir: Path) -> PhysicsRun | None:
-    """One run of the stack on the MuJoCo backend, or None (and the logs' tails) if it broke."""
+def run_physics(
+    scenario_path: Path, preset: str, duration: float, robot_args: list[str], workdir: Path, lockstep: bool = False
+) -> PhysicsRun | None:
+    """One run of the stack on the MuJoCo backend, or None (and the logs' tails) if it broke.
+
+    ``lockstep``: the simulated robot and the robot service advance together (one physics tick
+    per reference), at whatever speed the machine allows; else both follow the clock. Either
+    way the scenario plays on the robot's clock."""
     stack = LocalStack(workdir)
-    stack.robot(preset, *robot_args)
+    step = ["--lockstep"] if lockstep else []
+    stack.robot(preset, *step, *robot_args)
     stack.adapter(preset, "--backend", "mujoco", "--scenario", str(scenario_path), "--rate", ADAPTER_RATE,
-                  "--stop-on-fall", "1.0")
+                  "--stop-on-fall", "1.0", *step)
     try:
-        time.sleep(1.5)  # the robot initializes from the adapter's first joint state
+        # The operator acquires the lease once the robot answers; the script starts with the
+        # robot's ticks (it initializes from the simulated robot's first joint state).
         stack.operator(scenario_path, "compare-operator")
-        stack.wait_for_operator(duration + 30)  # or until the adapter stops, a second after a fall
+        # Or until the adapter stops, a second after a fall; lock-step may be slower than real time.
+        stack.wait_for_operator(3 * duration + 60)
     finally:
         stack.stop()
     adapter, robot = stack.summary("adapter"), stack.summary("robot")

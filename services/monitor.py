@@ -18,7 +18,6 @@ cleanly: the last samples are drawn and the recording is flushed and closed.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import signal
@@ -54,6 +53,7 @@ from seiko.protocol import (
 from seiko.rate_loop import percentiles
 from seiko.scenario import load_scenario
 from services import session as zsession
+from services import summary as summaries
 from services.dashboard import APP_ID, PHASE_NAMES, Dashboard, blueprint
 from services.launch import free_port
 
@@ -484,8 +484,7 @@ def main(args: argparse.Namespace) -> int:
             server.stop()
         if args.save:
             optimize_recording(args.save)
-    log.info("stopped: %s", json.dumps(summary))
+    log.info("stopped: %s", summaries.dumps(summary))
     if args.summary:
-        with open(args.summary, "w") as handle:
-            json.dump(summary, handle, indent=2)
+        summaries.write(args.summary, summary)
     return code

@@ -271,18 +271,47 @@ class ScenarioInput:
         return elapsed >= self.scenario.duration
 
 
-def run(client: OperatorClient, source: InputSource, rate: float, stop: threading.Event, exit_at_end: bool) -> int:
+class RobotClock:
+    """Seconds of the robot's own time since it was started: its ticks (on ``status``) over its
+    control rate. A scenario played on it keeps its timing in what the robot did — a robot
+    service starved by the machine, or a simulation in lock-step slower than real time, slows
+    the script down with it instead of having events overtake the motions they wait for."""
+
+    def __init__(self, client: OperatorClient, rate_hz: float) -> None:
+        self.client, self.rate = client, rate_hz
+        self._origin: int | None = None
+
+    def __call__(self) -> float:
+        status = self.client.latest_status()
+        if status is None:
+            return 0.0
+        if self._origin is None or status.ticks < self._origin:  # first status, or a restarted robot
+            self._origin = status.ticks
+        return (status.ticks - self._origin) / self.rate
+
+
+def run(
+    client: OperatorClient, source: InputSource, rate: float, stop: threading.Event, exit_at_end: bool,
+    clock: str = "wall",
+) -> int:
+    """Publish ``source``'s commands at ``rate`` Hz; its time is the wall clock, or with
+    ``clock="robot"`` the robot's (``RobotClock``)."""
     if not client.acquire():
         log.error("could not acquire the lease")
         return 1
     client.wait_for_status(2.0)
     period = 1.0 / rate
     start = time.monotonic()
+    robot_clock = None
+    if clock == "robot":
+        info = client.info()
+        robot_clock = RobotClock(client, float(info["rate_hz"]) if info else 500.0)
+        robot_clock()
     next_tick = start
     last_lease_check = start
     while not stop.is_set():
         now = time.monotonic()
-        elapsed = now - start
+        elapsed = robot_clock() if robot_clock is not None else now - start
         if exit_at_end and source.finished(elapsed):
             break
         commands = source.update(client, elapsed)
@@ -312,6 +341,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, default=100.0, help="command rate, Hz (default: 100)")
     parser.add_argument("--name", default=None, help="operator identity (default: operator-<pid>)")
     parser.add_argument("--exit-at-end", action="store_true", help="stop when a scenario ends")
+    parser.add_argument("--clock", choices=["robot", "wall"], default="robot",
+                        help="a scenario's time: the robot's own (its ticks; the default: a slow robot slows "
+                             "the script down with it) or the wall clock")
     zsession.add_arguments(parser, robot_side=False)
 
 
@@ -327,7 +359,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         if args.input.startswith("scenario:"):
             source = ScenarioInput(load_scenario(args.input.split(":", 1)[1]))
-            return run(client, source, args.rate, stop, args.exit_at_end)
+            return run(client, source, args.rate, stop, args.exit_at_end, clock=args.clock)
         if args.input == "keyboard":
             from services.keyboard import run_keyboard
 

@@ -16,7 +16,6 @@ can raise out of the loop.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import signal
 import threading
@@ -57,6 +56,7 @@ from seiko.protocol import (
 from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
 from seiko.retargeter import ContactAction, Retargeter
 from services import session as zsession
+from services import summary as summaries
 
 log = logging.getLogger("seiko.robot")
 
@@ -91,6 +91,9 @@ class RobotConfig:
     align_to_commands: bool = True  # lock the tick phase to the operator's command stream
     admittance: bool = True  # measured wrenches on free effectors move them (seiko.admittance)
     wrench_timeout: float = 0.1  # s after which a measured wrench no longer acts
+    # Lock-step with a simulator: one tick per measured joint state instead of the clock, so
+    # that SEIKO and the simulated robot advance together whatever the machine's load.
+    lockstep: bool = False
 
 
 class Lease:
@@ -155,7 +158,8 @@ class RobotService:
         self.checker = FeasibilityChecker(self.robot, com_margin=self.preset.support.com_margin)
         self.sequencer = Sequencer(f"robot/{config.robot_id}")
         self.lease = Lease()
-        self.rejections: Counter[str] = Counter()
+        self.rejections: Counter[str] = Counter()  # since the last status
+        self.rejected: Counter[str] = Counter()  # over the run, for the summary
         self._rejection_lock = threading.Lock()
         self.events: list[str] = []
         self.faults: list[str] = []
@@ -182,7 +186,10 @@ class RobotService:
         self._effector_sub = s.declare_subscriber(k.cmd_effectors, zenoh.handlers.RingChannel(64))
         self._contact_sub = s.declare_subscriber(k.cmd_contacts, zenoh.handlers.FifoChannel(1024))
         self._base_wrench_sub = s.declare_subscriber(k.cmd_base_wrench, zenoh.handlers.FifoChannel(64))
-        self._joints_sub = s.declare_subscriber(k.joints_state, zenoh.handlers.RingChannel(1))
+        self._joint_lock = threading.Lock()
+        self._joint_state: bytes | None = None  # the newest joints/state payload
+        self._joint_event = threading.Event()  # set when one arrives (the lock-step tick)
+        self._joints_sub = s.declare_subscriber(k.joints_state, self._on_joint_state)
         self._wrench_sub = s.declare_subscriber(k.wrench_all, zenoh.handlers.RingChannel(64))
         self._wrenches: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
         self._reference_pub = zsession.declare_publisher(s, k.reference, "reference")
@@ -199,6 +206,7 @@ class RobotService:
     def reject(self, reason: str) -> None:
         with self._rejection_lock:
             self.rejections[reason] += 1
+            self.rejected[reason] += 1
 
     def _on_info(self, query: zenoh.Query) -> None:
         with query:
@@ -225,6 +233,17 @@ class RobotService:
                     del self.last_seq[key]
             reply = ControlReply(self.sequencer.header(Kind.CONTROL_REPLY), granted, self.lease.current() or "", reason)
             query.reply(self.keys.control, reply.encode())
+
+    def _on_joint_state(self, sample: zenoh.Sample) -> None:
+        with self._joint_lock:
+            self._joint_state = sample.payload.to_bytes()
+        self._joint_event.set()
+
+    def take_joint_state(self) -> bytes | None:
+        """The newest joints/state payload since the last call, if any."""
+        with self._joint_lock:
+            payload, self._joint_state = self._joint_state, None
+            return payload
 
     def _on_liveliness(self, sample: zenoh.Sample) -> None:
         identity = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -260,12 +279,13 @@ class RobotService:
         deadline = time.perf_counter() + self.config.init_timeout
         joints = None
         while time.perf_counter() < deadline and joints is None:
-            sample = self._joints_sub.try_recv()
-            if sample is None:
-                time.sleep(0.005)
+            payload = self.take_joint_state()
+            if payload is None:
+                self._joint_event.wait(0.005)
+                self._joint_event.clear()
                 continue
             try:
-                state = JointState.decode(sample.payload.to_bytes())
+                state = JointState.decode(payload)
                 if state.positions.shape == (self.robot.nj,):
                     joints = state.positions
                 else:
@@ -283,14 +303,24 @@ class RobotService:
 
     def run(self, stop: threading.Event) -> dict:
         self.initialize()
+        if self.config.lockstep:
+            self._joint_event.set()  # answer the state SEIKO started from: the simulator waits for it
         dt = 1.0 / self.config.rate
         status_every = max(1, int(round(self.config.rate / self.config.status_rate)))
         self.loop = RateLoop(self.config.rate)
         log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
         while not stop.is_set():
-            self._tick_start = self.loop.wait(poll=self._collect_commands if self.config.align_to_commands else None)
-            if self.config.align_to_commands:
-                self.loop.shift(self.aligner.shift())
+            if self.config.lockstep:
+                # The simulator's next state is the tick (it waits for this reference to step).
+                if not self._joint_event.wait(0.1):
+                    continue
+                self._joint_event.clear()
+                self.take_joint_state()
+                self._tick_start = self.loop.mark()
+            else:
+                self._tick_start = self.loop.wait(poll=self._collect_commands if self.config.align_to_commands else None)
+                if self.config.align_to_commands:
+                    self.loop.shift(self.aligner.shift())
             try:
                 self.tick(dt)
             except Exception as error:  # noqa: BLE001 - the loop must never die
@@ -610,8 +640,10 @@ class RobotService:
             "period_jitter_p99_us": self.loop.jitter_p99() * 1e6,
             "period_us": [float(np.median(periods) * 1e6) if periods.size else 0.0],
             "worst": {
-                key: getattr(self.worst, key) for key in ("base_residual", "torque_ratio", "friction_ratio", "cop_ratio")
+                key: getattr(self.worst, key)
+                for key in ("base_residual", "torque_ratio", "friction_ratio", "cop_ratio", "com_margin")
             },
+            "rejected": dict(self.rejected),
         }
 
     def close(self) -> None:
@@ -639,6 +671,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-admittance", action="store_true", help="ignore measured wrenches on free effectors")
     parser.add_argument("--no-phase-alignment", action="store_true",
                         help="keep the tick phase fixed instead of aligning it to the operator's commands")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="tick once per joint state from a simulator in lock-step (seiko adapter sim --lockstep) "
+                             "instead of by the clock: simulations then measure balance, not the scheduler")
     zsession.add_arguments(parser, robot_side=True)
 
 
@@ -647,7 +682,7 @@ def main(args: argparse.Namespace) -> int:
         preset=args.preset, robot_id=args.robot_id, rate=args.rate, init_timeout=args.init_timeout,
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
         solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
-        align_to_commands=not args.no_phase_alignment,
+        align_to_commands=not args.no_phase_alignment, lockstep=args.lockstep,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -659,8 +694,7 @@ def main(args: argparse.Namespace) -> int:
     finally:
         service.close()
         zsession.close_session(session)
-    log.info("stopped after %d ticks: %s", summary["ticks"], json.dumps(summary))
+    log.info("stopped after %d ticks: %s", summary["ticks"], summaries.dumps(summary))
     if config.summary_path:
-        with open(config.summary_path, "w") as handle:
-            json.dump(summary, handle, indent=2)
+        summaries.write(config.summary_path, summary)
     return 0

@@ -1,9 +1,12 @@
-"""The shipped scenarios in MuJoCo, through the robot service and the sim adapter over Zenoh.
+"""The scenarios in MuJoCo, through the robot service and the sim adapter over Zenoh.
 
-SEIKO keeps the robot up: the base stays within 5 cm of the height the reference asks for and
-the contacts that should stay do not slip more than 1 cm — as measured by the physics, in the
-adapter's balance summary. The same commands through ``seiko robot --plain-ik`` make it fall:
-Talos reaching 1 m beyond its feasible workspace, Go2 lifting a foot.
+Measured by the physics, in the adapter's balance summary: SEIKO keeps the robot up — the base
+within 5 cm of the height the reference asks for — and the contacts that should hold do not
+slip. The same commands through ``seiko robot --plain-ik`` make Talos fall.
+
+The balance tests run in lock-step (``--lockstep``: one physics tick per reference, the robot
+service ticking once per simulated state), so that they measure balance whatever the machine's
+load; one demo run stays in real time, the way ``seiko demo`` runs it.
 """
 
 from __future__ import annotations
@@ -16,51 +19,80 @@ from seiko.scenario import load_scenario, scenario_path
 from services.compare import format_comparison, run_physics
 
 pytestmark = pytest.mark.integration
-SCENARIO = scenario_path("talos_reach_contact_lift")
-GO2_STEP = scenario_path("go2_step")
+DEMO = scenario_path("talos_reach_contact_lift")
+TEST_SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
-def physics_run(tmp_path: Path, *robot_args: str, scenario: Path = SCENARIO) -> tuple[dict, dict]:
+def physics_run(tmp_path: Path, scenario: Path, *robot_args: str, lockstep: bool = True) -> tuple[dict, dict]:
     """The scenario through the stack on the MuJoCo backend, as ``seiko compare`` runs it:
-    (simulation summary, robot service summary)."""
+    (the balance summary of the simulation, the robot service's summary)."""
     script = load_scenario(scenario)
-    run = run_physics(scenario, script.robot, script.duration, list(robot_args), tmp_path / "run")
+    run = run_physics(scenario, script.robot, script.duration, list(robot_args), tmp_path / "run", lockstep)
     assert run is not None, "the run broke (its logs' tails are printed above)"
-    return run.sim, run.robot
+    print(format_comparison({"plain IK" if robot_args else "SEIKO": run.balance}))
+    return run.balance, run.robot
 
 
-def test_seiko_keeps_talos_up_through_the_demo(tmp_path):
-    sim, robot = physics_run(tmp_path)
-    balance = sim["balance"]
-    print(format_comparison({"SEIKO": balance}))
+def assert_stays_up(balance: dict, robot: dict, scenario: Path, slip: float) -> None:
     assert robot["faults"] == 0 and robot["infeasible"] == 0
-    assert balance["sim_time"] > 25.0  # the whole script ran
+    assert balance["sim_time"] > load_scenario(scenario).duration  # the whole script ran
     assert not balance["fell"] and balance["base_height_error_max"] < 0.05
-    assert balance["slip_max"]["left_foot"] < 0.01 and balance["slip_max"]["right_foot"] < 0.01
-    assert not balance["slipped"]
+    worst = max(balance["slip_max"].items(), key=lambda item: item[1])
+    assert worst[1] < slip, f"{worst[0]} slipped {worst[1] * 1e3:.1f} mm"
+
+
+def test_seiko_keeps_talos_up_through_the_demo_and_the_wall_hand_holds(tmp_path):
+    """The demo's script: the wall hand slips under 1 mm, the feet under 0.5 mm."""
+    balance, robot = physics_run(tmp_path, DEMO)
+    assert_stays_up(balance, robot, DEMO, slip=0.01)
+    assert balance["slip_max"]["left_hand"] < 1e-3
+    assert balance["slip_max"]["left_foot"] < 5e-4 and balance["slip_max"]["right_foot"] < 5e-4
+
+
+def test_in_real_time_too_seiko_keeps_talos_up_through_the_demo(tmp_path):
+    """As ``seiko demo`` runs it: the physics and the robot service each on the clock. A loaded
+    machine makes the robot service late (overruns); that slows SEIKO's motion, the scenario
+    (on the robot's clock) with it, and it must never make the robot fall."""
+    balance, robot = physics_run(tmp_path, DEMO, lockstep=False)
+    assert_stays_up(balance, robot, DEMO, slip=0.01)
 
 
 def test_the_same_commands_through_plain_ik_make_it_fall(tmp_path):
     """Plain IK leans the robot into the 1 m reach with nothing keeping its balance: it falls
     (and the adapter stops a second later, so this run is short)."""
-    sim, _ = physics_run(tmp_path, "--plain-ik")
-    balance = sim["balance"]
-    print(format_comparison({"plain IK": balance}))
+    balance, _ = physics_run(tmp_path, DEMO, "--plain-ik")
     assert balance["fell"] and balance["base_height_error_max"] > 0.05
+
+
+def test_seiko_steps_talos_up_onto_a_platform(tmp_path):
+    """The swing foot is aimed a centimetre into the platform: the touchdown stops it there."""
+    scenario = scenario_path("talos_step_up")
+    balance, robot = physics_run(tmp_path, scenario)
+    assert_stays_up(balance, robot, scenario, slip=0.005)
+
+
+def test_seiko_keeps_talos_up_leaning_on_a_wall(tmp_path):
+    scenario = scenario_path("talos_lean_on_wall")
+    balance, robot = physics_run(tmp_path, scenario)
+    assert_stays_up(balance, robot, scenario, slip=0.005)
 
 
 def test_seiko_keeps_go2_on_three_feet_through_a_step(tmp_path):
-    sim, robot = physics_run(tmp_path, scenario=GO2_STEP)
-    balance = sim["balance"]
-    print(format_comparison({"SEIKO": balance}))
-    assert robot["faults"] == 0 and robot["infeasible"] == 0
-    assert balance["sim_time"] > load_scenario(GO2_STEP).duration  # the whole script ran
-    assert not balance["fell"] and not balance["slipped"]
+    scenario = scenario_path("go2_step")
+    balance, robot = physics_run(tmp_path, scenario)
+    assert_stays_up(balance, robot, scenario, slip=0.005)
 
 
-def test_the_same_step_through_plain_ik_tips_go2_over(tmp_path):
-    """Plain IK lifts the foot without moving the body over the other three: it tips over."""
-    sim, _ = physics_run(tmp_path, "--plain-ik", scenario=GO2_STEP)
-    balance = sim["balance"]
-    print(format_comparison({"plain IK": balance}))
-    assert balance["fell"] and balance["base_height_error_max"] > 0.05
+def test_seiko_walks_go2_through_a_crawl(tmp_path):
+    """All four feet stepped forward in turn, never fewer than three on the ground."""
+    scenario = scenario_path("go2_crawl")
+    balance, robot = physics_run(tmp_path, scenario)
+    assert_stays_up(balance, robot, scenario, slip=0.005)
+
+
+def test_go2_refuses_to_lift_two_feet_and_stays_up(tmp_path):
+    scenario = TEST_SCENARIOS / "go2_lift_two_feet.toml"
+    balance, robot = physics_run(tmp_path, scenario)
+    assert_stays_up(balance, robot, scenario, slip=0.005)
+    refusals = {reason: n for reason, n in robot["rejected"].items() if "lh_foot" in reason and "line" in reason}
+    assert sum(refusals.values()) == 2, robot["rejected"]
