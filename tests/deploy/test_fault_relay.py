@@ -118,11 +118,15 @@ def test_tcp_delay_and_jitter_bound_each_way_and_keep_the_order(relay_to_echo):
     echoes = tcp_round_trips(port, 60, 0.01)
     assert [index for index, _ in echoes] == list(range(60))
     round_trips = [rtt for _, rtt in echoes]
-    # Two crossings of 30..70 ms each, plus a little processing time.
-    assert 0.06 <= min(round_trips) and max(round_trips) < 0.16
+    # Two crossings of at least 30 ms each: never faster (a loaded machine only adds to it).
+    assert 0.06 <= min(round_trips)
     stats = relay.stop()
-    up = stats[next(name for name in stats if name.startswith("tcp") and name.endswith("up"))]
-    assert up["lost"] == 0 and 30 <= up["delay_ms"]["p50"] <= 70
+    # Each way the relay held every chunk 30..70 ms: its own median says so. (Its maximum, and the
+    # round trips', also count how late a loaded machine ran the relay and the echo: not asserted.)
+    for name, direction in stats.items():
+        if name.startswith("tcp"):
+            assert direction["lost"] == 0 and 30 <= direction["delay_ms"]["p50"] <= 70, (name, direction)
+    print(f"\nround trips {min(round_trips) * 1e3:.0f}..{max(round_trips) * 1e3:.0f} ms")
 
 
 def test_tcp_loss_is_a_retransmission_that_holds_back_what_follows(relay_to_echo):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +40,7 @@ def _run(stack, tmp_path, gateway) -> None:
         tmp_path / "can.log",
     )
     stack.processes.append(adapter)
-    time.sleep(1.0)  # the drives enable and report their positions
+    # The robot service waits (up to 10 s) for the drives to enable and report their positions.
     robot = stack.Process.seiko(
         ["robot", "--preset", "go2", "--listen", stack.endpoint, "--init-timeout", "10"], tmp_path / "robot.log"
     )
@@ -60,8 +59,10 @@ def _run(stack, tmp_path, gateway) -> None:
     assert client.acquire(timeout=5.0)
     client.send_contact("lf_foot", "disable")
     foot = None
-    end = time.monotonic() + 9.0
-    while time.monotonic() < end:
+
+    def lift() -> bool:
+        """Stream the lift once the foot is released; done when the reference has it 4.5 cm up."""
+        nonlocal foot
         status = client.latest_status()
         if foot is None and status and status.effector("lf_foot").phase == 0:
             foot = status.effector("lf_foot")
@@ -69,10 +70,17 @@ def _run(stack, tmp_path, gateway) -> None:
         if foot is not None:
             commands = [EffectorCommand("lf_foot", PoseMode.ABSOLUTE, False, foot.position + [0, 0, 0.05], foot.orientation)]
         client.send_effectors(commands)
-        time.sleep(0.01)
-    assert foot is not None, "the front-left foot was never released"
-    lifted = client.latest_status().effector("lf_foot").position[2] - foot.position[2]
-    assert lifted > 0.04
+        return foot is not None and status.effector("lf_foot").position[2] - foot.position[2] > 0.045
+
+    assert stack.wait_until(lift, timeout=60.0, period=0.01), "the front-left foot was never released and lifted"
+
+    def settled() -> bool:
+        """The foot is up and the motors have caught up: the last 50 states move < 1 mrad."""
+        client.send_effectors([EffectorCommand("lf_foot", PoseMode.ABSOLUTE, False, foot.position + [0, 0, 0.05], foot.orientation)])
+        recent = [state.positions for state in states[-50:]]
+        return len(recent) == 50 and np.ptp(np.array(recent), axis=0).max() < 1e-3
+
+    assert stack.wait_until(settled, timeout=60.0, period=0.01)
     # The motors followed, and the feed-forward torques arrived: the emulated actuators are
     # gravity-free loads, so PD + feed-forward settles at q_ref + τ_ff / kp (kp = 30 Nm/rad in the
     # map). Positions, torques and gains all went through the codec and the transmissions.
@@ -85,6 +93,4 @@ def _run(stack, tmp_path, gateway) -> None:
     del subscribers
     # Watchdog: without references the drives go to damping, then disable.
     stack.processes[0].stop()
-    time.sleep(2.0)
-    text = adapter.log()
-    assert "damping" in text and "disabled" in text, text[-2000:]
+    assert stack.wait_until(lambda: "damping" in adapter.log() and "disabled" in adapter.log(), timeout=20.0), adapter.log()[-2000:]

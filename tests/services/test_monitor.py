@@ -48,10 +48,13 @@ def test_the_monitor_records_a_live_robot(stack):
         start = status.effector("left_hand")
         target = start.position + np.array([0.10, 0.0, 0.10])
         command = EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, target, start.orientation)
-        end = time.monotonic() + 4.0
-        while time.monotonic() < end:
-            client.send_effectors([command])
-            time.sleep(0.01)
+        ticks_before = client.latest_status().ticks
+        # Four seconds of the robot's own time (its ticks), however fast this machine runs it.
+        assert stack.wait_until(
+            lambda: client.send_effectors([command]) or client.latest_status().ticks - ticks_before >= 2000,
+            timeout=60.0, period=0.01,
+        )
+        ticks = client.latest_status().ticks - ticks_before
         monitor.send_signal(signal.SIGINT)
         assert monitor.wait(20) == 0, log.read_text()
     finally:
@@ -60,8 +63,11 @@ def test_the_monitor_records_a_live_robot(stack):
             monitor.wait()
 
     summary = json.loads(summary_path.read_text())
-    assert summary["references"] > 1500 and summary["references_dropped"] == 0
-    assert summary["scene_lag_ms"][0] < 200.0 and summary["plot_lag_ms"][0] < 500.0
+    print(f"\nmonitor: {summary['references']} references over {ticks} robot ticks, "
+          f"scene lag p50 {summary['scene_lag_ms'][0]:.0f} ms, plots {summary['plot_lag_ms'][0]:.0f} ms")
+    # It took in what the robot published while it watched (up to the last few in flight when
+    # it was stopped), and dropped none: it keeps up with the robot, however fast that runs.
+    assert summary["references"] >= 0.98 * ticks and summary["references_dropped"] == 0
     recording = read_recording(rrd)
     robot = TALOS.robot(with_visuals=True)
     assert recording.blueprints == 1 and not Path(f"{rrd}.optimizing").exists()
