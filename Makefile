@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 
-.PHONY: demo test bench venv clean
+.PHONY: demo test test-loaded bench venv clean
 
 venv: $(VENV)/.installed
 
@@ -19,6 +19,10 @@ demo: venv
 
 test: venv
 	$(BIN)/python -m pytest
+
+# The suite with both cores kept busy beside it: what CI on a shared machine may be like.
+test-loaded: venv
+	$(BIN)/python -m pytest --cpu-hog 2
 
 bench: venv
 	$(BIN)/seiko bench

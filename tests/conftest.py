@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
 
 import pytest
 
@@ -12,6 +14,28 @@ from seiko.retargeter import Retargeter
 from seiko.robot import Robot
 
 DT = 0.002
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--cpu-hog", type=int, default=0, metavar="N",
+        help="keep N processes spinning beside the suite, to prove it holds on a busy machine (make test-loaded)",
+    )
+
+
+@pytest.fixture(scope="session", autouse=True)
+def cpu_hog(request: pytest.FixtureRequest) -> Iterator[None]:
+    """``--cpu-hog N``: N busy processes for the whole session, at the suite's own priority."""
+    hogs = [
+        subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        for _ in range(request.config.getoption("--cpu-hog"))
+    ]
+    try:
+        yield
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
 
 
 @pytest.fixture(scope="session")

@@ -238,3 +238,32 @@ def test_a_measured_wrench_on_a_free_hand_moves_it_by_admittance(stack):
     settled = client.latest_status().effector("right_hand").position[2]
     time.sleep(1.0)
     assert abs(client.latest_status().effector("right_hand").position[2] - settled) < 2e-3
+
+
+def test_a_pose_command_for_a_contact_is_rejected_and_never_moves_it_after_release(stack):
+    """Over Zenoh as offline: a Go2 foot commanded 10 cm up while it is a contact gets a
+    rejection with its reason, and once released it does not lift by itself."""
+    stack.robot(preset="go2")
+    client = stack.client("alice")
+    status = stack.wait_ready(client)
+    assert client.acquire(timeout=5.0)
+    foot = status.effector("rf_foot")
+    up = EffectorCommand("rf_foot", PoseMode.ABSOLUTE, False, foot.position + [0.0, 0.0, 0.10], foot.orientation)
+
+    def rejected() -> bool:
+        client.send_effectors([up])
+        return any("rf_foot is a contact" in reason for reason, _ in client.drain_rejections())
+
+    assert stack.wait_until(rejected, timeout=10.0, period=0.01)
+    client.send_contact("rf_foot", "disable")
+
+    def released() -> bool:
+        client.send_effectors([])  # the operator is alive, commanding nothing
+        return client.latest_status().effector("rf_foot").phase == 0
+
+    assert stack.wait_until(released, timeout=30.0, period=0.01)
+    ticks = client.latest_status().ticks
+    assert stack.wait_until(lambda: client.send_effectors([]) or client.latest_status().ticks - ticks > 1000,
+                            timeout=30.0, period=0.01)  # two seconds of the robot's time
+    moved = client.latest_status().effector("rf_foot").position - foot.position
+    assert np.linalg.norm(moved) < 5e-3, moved
