@@ -13,10 +13,12 @@ so that this package stays free of transport imports. The tests check byte equal
 
 Every message starts with the same header::
 
-    version u8 | kind u8 | seq u64 | stamp f64 (s, UNIX time at send) | sender str
+    version u8 | kind u8 | seq u64 | stamp f64 (s, UNIX time at send) | lease u64 | sender str
 
 Receivers drop messages whose ``seq`` is not newer than the last one from the same sender
-(out of order, duplicates) and measure latency from ``stamp``.
+(out of order, duplicates) and measure latency from ``stamp``. ``lease`` is the token the robot
+gave the operator holding the ``control`` lease: every operator command carries it, anything
+else carries 0. A header is malformed when its stamp is not finite or its seq is 0.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ import numpy as np
 
 SCHEMA_VERSION = 2
 DEFAULT_ROBOT_ID = "robot"
+MAX_NAME = 256  # bytes of a sender or effector name
 DEFAULT_ROBOT_PORT = 7447
 
 
@@ -164,7 +167,7 @@ _U8 = struct.Struct("<B")
 _U32 = struct.Struct("<I")
 _U64 = struct.Struct("<Q")
 _F64 = struct.Struct("<d")
-_HEADER = struct.Struct("<BBQd")
+_HEADER = struct.Struct("<BBQdQ")
 
 
 class Writer:
@@ -332,22 +335,27 @@ class Header:
     seq: int
     stamp: float
     sender: str
+    lease: int = 0  # the control lease token (operator commands), else 0
     version: int = SCHEMA_VERSION
 
     def write(self, w: Writer) -> None:
-        w.buffer += _HEADER.pack(self.version, int(self.kind), self.seq, self.stamp)
+        w.buffer += _HEADER.pack(self.version, int(self.kind), self.seq, self.stamp, self.lease)
         w.string(self.sender)
 
     @staticmethod
     def read(r: Reader) -> Header:
-        version, kind, seq, stamp = _HEADER.unpack(r._take(_HEADER.size))
+        version, kind, seq, stamp, lease = _HEADER.unpack(r._take(_HEADER.size))
         if version != SCHEMA_VERSION:
             raise ProtocolError(f"schema version {version}, this build speaks {SCHEMA_VERSION}")
         try:
             kind = Kind(kind)
         except ValueError:
             raise ProtocolError(f"unknown message kind {kind}") from None
-        return Header(kind, seq, stamp, r.string(limit=256), version)
+        if not math.isfinite(stamp):
+            raise ProtocolError(f"stamp {stamp} is not a time")
+        if seq == 0:
+            raise ProtocolError("seq 0: sequence numbers start at 1")
+        return Header(kind, seq, stamp, r.string(limit=MAX_NAME), lease, version)
 
 
 def peek_header(payload: bytes) -> Header:
@@ -361,15 +369,17 @@ def _expect(header: Header, kind: Kind) -> None:
 
 
 class Sequencer:
-    """Sender side: stamps messages with increasing sequence numbers and the send time."""
+    """Sender side: stamps messages with increasing sequence numbers, the send time and, once
+    the robot granted one, the control lease token."""
 
     def __init__(self, sender: str) -> None:
         self.sender = sender
         self.seq = 0
+        self.lease = 0
 
     def header(self, kind: Kind) -> Header:
         self.seq += 1
-        return Header(kind, self.seq, time.time(), self.sender)
+        return Header(kind, self.seq, time.time(), self.sender, self.lease)
 
 
 @dataclass
@@ -396,6 +406,7 @@ MAX_POSITION = 100.0  # m from the world origin
 MAX_LINEAR_VELOCITY = 10.0  # m/s
 MAX_ANGULAR_VELOCITY = 20.0  # rad/s
 MAX_FORCE_RATE = 1000.0  # N/s
+MAX_WRENCH = 1e5  # N or Nm per component (the robot's preset sets its own, tighter, bounds)
 QUATERNION_TOLERANCE = 1e-3
 
 
@@ -452,12 +463,12 @@ class EffectorCommands:
                     raise ProtocolError(f"{c.name}: {key} is not finite")
             if not math.isfinite(c.normal_force_rate):
                 raise ProtocolError(f"{c.name}: normal_force_rate is not finite")
-            if c.mode is not PoseMode.NONE:
-                if np.linalg.norm(c.position) > MAX_POSITION:
-                    raise ProtocolError(f"{c.name}: position {np.linalg.norm(c.position):.1f} m from the origin is absurd")
-                norm = float(np.linalg.norm(c.orientation))
-                if abs(norm - 1.0) > QUATERNION_TOLERANCE:
-                    raise ProtocolError(f"{c.name}: orientation quaternion has norm {norm:.4f}, not 1")
+            if c.mode is not PoseMode.NONE and np.linalg.norm(c.position) > MAX_POSITION:
+                raise ProtocolError(f"{c.name}: position {np.linalg.norm(c.position):.1f} m from the origin is absurd")
+            # Every mode: a quaternion that is not one is garbage, whether or not it is used.
+            norm = float(np.linalg.norm(c.orientation))
+            if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+                raise ProtocolError(f"{c.name}: orientation quaternion has norm {norm:.4f}, not 1")
             if np.linalg.norm(c.linear_velocity) > MAX_LINEAR_VELOCITY:
                 raise ProtocolError(f"{c.name}: linear velocity above {MAX_LINEAR_VELOCITY} m/s")
             if np.linalg.norm(c.angular_velocity) > MAX_ANGULAR_VELOCITY:
@@ -746,6 +757,8 @@ class Wrench:
             raise ProtocolError(f"unknown wrench frame {code}") from None
         if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
             raise ProtocolError("a wrench is 6 finite values")
+        if np.abs(wrench).max() > MAX_WRENCH:
+            raise ProtocolError(f"a wrench component above {MAX_WRENCH:.0e} N or Nm is absurd")
         return Wrench(header, frame, wrench)
 
 
@@ -775,12 +788,15 @@ class ControlRequest:
 
 @dataclass
 class ControlReply:
-    """``granted``: the requester holds the lease (acquire) or no longer does (release)."""
+    """``granted``: the requester holds the lease (acquire) or no longer does (release).
+    ``lease``: on a granted acquire, the token every command of the holder must carry in its
+    header (0 otherwise). ``holder``: who holds the lease now ("" for nobody)."""
 
     header: Header
     granted: bool
     holder: str
     reason: str
+    lease: int = 0
 
     def encode(self) -> bytes:
         w = Writer()
@@ -788,6 +804,7 @@ class ControlReply:
         w.boolean(self.granted)
         w.string(self.holder)
         w.string(self.reason)
+        w.u64(self.lease)
         return w.bytes()
 
     @staticmethod
@@ -795,7 +812,7 @@ class ControlReply:
         r = Reader(payload)
         header = Header.read(r)
         _expect(header, Kind.CONTROL_REPLY)
-        reply = ControlReply(header, r.boolean(), r.string(), r.string())
+        reply = ControlReply(header, r.boolean(), r.string(), r.string(), r.u64())
         r.done()
         return reply
 

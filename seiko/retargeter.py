@@ -79,6 +79,15 @@ class UpdateResult:
 
 
 @dataclass
+class StateSnapshot:
+    """SEIKO's integrated state at one instant (``Retargeter.snapshot``)."""
+
+    q: np.ndarray
+    tau: np.ndarray
+    wrenches: dict[str, np.ndarray]
+
+
+@dataclass
 class Reference:
     """A snapshot of the whole-body reference after an update.
 
@@ -214,6 +223,11 @@ class Retargeter:
         self._check_effector(name)
         if self.seiko.effectors[name].enabled:
             return f"{name} is a contact ({self.phase(name).value}): break the contact before moving it"
+        position = np.asarray(position, dtype=float)
+        if position.shape != (3,) or not np.all(np.isfinite(position)):
+            return f"{name}: a position is 3 finite numbers"
+        if rotation is not None and not _is_rotation(np.asarray(rotation, dtype=float)):
+            return f"{name}: the orientation is not a rotation"
         if rotation is None:
             previous = self.commands[name]
             rotation = previous.rotation if previous is not None else self.seiko.effectors[name].target_rotation
@@ -222,34 +236,51 @@ class Retargeter:
         )
         return None
 
-    def set_velocity_command(self, name: str, linear: np.ndarray, angular: np.ndarray | None = None) -> None:
-        """Move the target at (linear m/s, angular rad/s, world) for the next update only."""
+    def set_velocity_command(self, name: str, linear: np.ndarray, angular: np.ndarray | None = None) -> str | None:
+        """Move the target at (linear m/s, angular rad/s, world) for the next update only;
+        returns the reason if refused (not finite)."""
         self._check_effector(name)
-        self.velocity_commands[name] = (
-            np.array(linear, dtype=float),
-            np.zeros(3) if angular is None else np.array(angular, dtype=float),
-        )
+        linear = np.array(linear, dtype=float)
+        angular = np.zeros(3) if angular is None else np.array(angular, dtype=float)
+        if linear.shape != (3,) or angular.shape != (3,) or not (np.all(np.isfinite(linear)) and np.all(np.isfinite(angular))):
+            return f"{name}: a velocity command is 3 + 3 finite numbers"
+        self.velocity_commands[name] = (linear, angular)
+        return None
 
-    def set_external_wrench(self, name: str, wrench: np.ndarray | None) -> None:
+    def set_external_wrench(self, name: str, wrench: np.ndarray | None) -> str | None:
         """The measured external wrench ``[f; τ]`` (N, Nm, world) on an effector, applied on the
         robot; it holds until replaced (``None`` clears it). On a free effector it moves the
-        target through the admittance law (``seiko.admittance``); contacts ignore it."""
+        target through the admittance law (``seiko.admittance``); contacts ignore it. Refused
+        (returns the reason; the wrench held so far is cleared) when not finite or beyond the
+        preset's ``external_wrench`` bounds: a sensor fault must not move the robot."""
         self._check_effector(name)
-        self.external_wrenches[name] = np.zeros(6) if wrench is None else np.array(wrench, dtype=float)
+        if wrench is None:
+            self.external_wrenches[name] = np.zeros(6)
+            return None
+        wrench = np.array(wrench, dtype=float)
+        reason = self._wrench_problem(wrench)
+        self.external_wrenches[name] = np.zeros(6) if reason else wrench
+        return f"{name}: {reason}" if reason else None
+
+    def _wrench_problem(self, wrench: np.ndarray) -> str | None:
+        spec = self.preset.external_wrench
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            return "a wrench is 6 finite numbers [fx, fy, fz, tx, ty, tz]"
+        if np.linalg.norm(wrench[:3]) > spec.max_force or np.linalg.norm(wrench[3:]) > spec.max_torque:
+            return f"wrench beyond {spec.max_force:.0f} N / {spec.max_torque:.0f} Nm"
+        return None
 
     def set_base_wrench(self, wrench: np.ndarray | None) -> str | None:
         """A known external wrench on the base ``[f; τ]`` (N, Nm; world axes, torque about the
         base frame origin) — a payload, a tether, a measured push at the torso; ``None`` clears
         it. It enters the equilibrium and the torques, ramped in at the preset's
         ``external_wrench`` rates so the contacts can follow. Returns the reason if refused."""
-        spec = self.preset.external_wrench
         wrench = np.zeros(6) if wrench is None else np.array(wrench, dtype=float)
-        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
-            return "a base wrench is 6 finite numbers [fx, fy, fz, tx, ty, tz]"
         if not self.robot.floating_base:
             return "a fixed-base robot has no base wrench to balance"
-        if np.linalg.norm(wrench[:3]) > spec.max_force or np.linalg.norm(wrench[3:]) > spec.max_torque:
-            return f"base wrench beyond {spec.max_force:.0f} N / {spec.max_torque:.0f} Nm"
+        reason = self._wrench_problem(wrench)
+        if reason:
+            return f"base {reason}"
         self.base_wrench_command = wrench
         return None
 
@@ -287,10 +318,13 @@ class Retargeter:
                 self.commands[name] = PoseCommand(effector.target_position.copy(), effector.target_rotation.copy())
                 self.offsets[name] = (np.zeros(3), np.eye(3))
 
-    def set_normal_force_velocity(self, name: str, velocity: float) -> None:
+    def set_normal_force_velocity(self, name: str, velocity: float) -> str | None:
         """Push mode: change the commanded normal force at ``velocity`` N/s (next update)."""
         self._check_effector(name)
+        if not math.isfinite(velocity):
+            return f"{name}: a normal force rate is a finite number"
         self.switching.set_normal_force_velocity(name, velocity)
+        return None
 
     # --- the loop -----------------------------------------------------------------------------
 
@@ -303,6 +337,7 @@ class Retargeter:
         publishing, to keep that work off the command-to-reference path.
         """
         seiko = self.seiko
+        before = self.snapshot()
         events = self.switching.update(self.time, dt)
         for name in self.switching.released:
             # Tracking starts where the contact was: nothing commanded before it moves it.
@@ -343,6 +378,12 @@ class Retargeter:
             if touchdown is not None:
                 effector.target_position = touchdown.clamp(effector.target_position)
             self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+            if not (np.all(np.isfinite(effector.target_position)) and np.all(np.isfinite(effector.target_rotation))):
+                # Cannot happen with validated inputs; if it does, it must not reach the QP.
+                flt.reset(center_p, center_R)
+                effector.target_position, effector.target_rotation = center_p, center_R
+                self.commands[name] = None
+                events.append(f"{name}: non-finite target refused; the filter restarts from the effector")
         try:
             step = seiko.solve(dt)
         except Exception as error:  # noqa: BLE001 - the loop must survive any model/solver error
@@ -353,6 +394,9 @@ class Retargeter:
             seiko.hold()
             return self._failed(f"QP {step.status.value} ({step.message}); holding the last feasible state", events, step)
         seiko.integrate(dt, self.fade_ratio)
+        if not seiko.state_is_finite():
+            self.restore(before)
+            return self._failed("the step produced a non-finite state: refused, the state restored", events, step)
         self.base_wrench = seiko.base_wrench.copy()
         self._ramp_base_wrench(dt)
         self.fade_ratio = min(1.0, self.fade_ratio + dt / self.fade_in) if self.fade_in > 0 else 1.0
@@ -362,6 +406,26 @@ class Retargeter:
         if prepare_next:
             self.prepare(dt)
         return UpdateResult(True, None, events, step.timings, step.iterations)
+
+    def snapshot(self) -> StateSnapshot:
+        """SEIKO's state (q, τ, the contact wrenches), for ``restore``."""
+        seiko = self.seiko
+        return StateSnapshot(
+            seiko.q.copy(), seiko.tau.copy(), {n: e.wrench.copy() for n, e in seiko.effectors.items() if e.enabled}
+        )
+
+    def restore(self, snapshot: StateSnapshot) -> None:
+        """Back to a snapshot's state, at rest: after a refused step, the robot continues from
+        the last state it published, not from one nobody saw (continuity of the references)."""
+        seiko = self.seiko
+        seiko.q = snapshot.q.copy()
+        seiko.tau = snapshot.tau.copy()
+        for name, wrench in snapshot.wrenches.items():
+            effector = seiko.effectors[name]
+            if effector.enabled and effector.wrench.shape == wrench.shape:
+                effector.wrench = wrench.copy()
+        seiko.hold()
+        seiko.update_kinematics()
 
     def _touchdown(self, name: str, position: np.ndarray, rotation: np.ndarray, events: list[str]) -> Touchdown | None:
         """The free effector's touchdown (``seiko.touchdown``): detected on its measured wrench,
@@ -504,6 +568,13 @@ def initial_configuration(robot: Robot, preset: Preset, joint_positions: np.ndar
         centre = np.mean([data.oMf[robot.frame_id(e.frame)].translation for e in defaults], axis=0)
         q[:3] -= centre
     return q
+
+
+def _is_rotation(rotation: np.ndarray) -> bool:
+    return (
+        rotation.shape == (3, 3) and bool(np.all(np.isfinite(rotation)))
+        and bool(np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6)) and np.linalg.det(rotation) > 0.0
+    )
 
 
 def _with_mode(params: PoseFilterParams, relative: bool) -> PoseFilterParams:

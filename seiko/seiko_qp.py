@@ -594,6 +594,11 @@ class SeikoQP:
         self._tau_rate = self._E_joint @ x
         self.tau = self._r0_joint + dt * self._tau_rate
 
+    def state_is_finite(self) -> bool:
+        """Whether q, v, τ and every contact wrench are finite numbers."""
+        arrays = [self.q, self.v, self.tau, self.base_wrench, *(c.wrench for c in self.contacts)]
+        return all(np.all(np.isfinite(a)) for a in arrays)
+
     def hold(self) -> None:
         """Stop: zero velocity, the state (q, λ, τ) unchanged."""
         self.v = np.zeros(self.nv)

@@ -137,6 +137,7 @@ class OperatorClient:
             reply = self.request_control(ControlAction.ACQUIRE)
             if reply is not None and reply.granted:
                 self.holding_lease = True
+                self.sequencer.lease = reply.lease  # every command carries it from now on
                 log.info("%s holds the lease of %s", self.identity, self.keys.prefix)
                 return True
             reason = reply.reason if reply else "no robot answered"
@@ -150,6 +151,7 @@ class OperatorClient:
         if self.holding_lease:
             self.request_control(ControlAction.RELEASE)
             self.holding_lease = False
+            self.sequencer.lease = 0
 
     def send_effectors(self, commands: list[EffectorCommand]) -> None:
         message = EffectorCommands(self.sequencer.header(Kind.EFFECTOR_COMMANDS), commands)

@@ -1,26 +1,30 @@
 """``seiko robot``: the robot-side service — SEIKO at a fixed rate behind Zenoh.
 
-Each tick (default 500 Hz): drain the operator's commands (validated: decodable, from the lease
-holder, newer than the last one, fresh, known effectors, finite, unit quaternions, sane
-magnitudes — anything else is rejected with its reason on ``status``), apply the newest, step
-the retargeter, check the result with the independent feasibility check, publish it on
-``reference`` — or, on any fault, publish the last feasible reference again. ``status`` goes out
-at ~20 Hz; ``info`` and ``control`` (the operator lease) are queryables.
+Each tick (default 500 Hz): take the operator's commands (sorted as they arrive by
+``services.inbox``: the lease holder's, with its token, within a rate limit), validate them
+(decodable, newer than the last one, fresh and not from the future, known effectors, finite,
+unit quaternions, sane magnitudes — anything else is rejected and counted per reason on
+``status``), apply the newest, step the retargeter, check the result with the independent
+feasibility check, publish it on ``reference`` — or, on any fault, publish the last feasible
+reference again and continue from its state. ``status`` goes out at ~20 Hz; ``info`` and
+``control`` (the operator lease, ``services.lease``) are queryables.
 
-Safety: one operator commands at a time (``control`` lease); losing the lease holder (its
-liveliness token disappears: killed, crashed, or frozen past its lease) or its commands going
-stale freezes every target at the current feasible pose. Nothing that arrives over the network
-can raise out of the loop.
+Safety: one operator commands at a time; losing the lease holder (its liveliness token
+disappears: killed, crashed, or frozen past its lease) or its commands going stale freezes every
+target at the current feasible pose. Measured wrenches and joint states are validated too.
+Nothing that arrives over the network can raise out of the loop or put a non-finite number into
+SEIKO's state.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import threading
 import time
-from collections import Counter, deque
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,14 +55,19 @@ from seiko.protocol import (
     Wrench,
     WrenchFrame,
     encode_info,
-    peek_header,
 )
 from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
 from seiko.retargeter import ContactAction, Retargeter
 from services import session as zsession
 from services import summary as summaries
+from services.inbox import Inbox, Received
+from services.lease import Lease
+from services.rejections import Rejections
 
 log = logging.getLogger("seiko.robot")
+
+JOINT_RANGE_SLACK = 0.2  # rad beyond the URDF range a measured joint may be (encoder past a soft stop)
+INBOX_RING = 4096  # messages per operator key between two drains (0.25 ms apart): more is a flood
 
 PHASE_CODES = {
     ContactPhase.DISABLED: PhaseCode.DISABLED,
@@ -81,7 +90,10 @@ class RobotConfig:
     rate: float = 500.0  # Hz
     init_timeout: float = 1.0  # s to wait for a measured joint state at start
     command_timeout: float = 0.5  # s without a command from the lease holder: targets freeze
+    lease_timeout: float = 2.0  # s without one: the lease ends (services.lease)
     max_command_age: float = 0.5  # s; older stamps are stale (needs synced clocks; 0 disables)
+    max_clock_ahead: float = 0.5  # s a stamp may lie in the future (clock skew); checked with the age
+    max_command_rate: float = 1000.0  # messages/s per operator key (cmd/*)
     velocity_timeout: float = 0.1  # s a streamed velocity keeps acting after its message
     status_rate: float = 20.0  # Hz
     solver: str = "daqp"
@@ -94,52 +106,10 @@ class RobotConfig:
     # Lock-step with a simulator: one tick per measured joint state instead of the clock, so
     # that SEIKO and the simulated robot advance together whatever the machine's load.
     lockstep: bool = False
-
-
-class Lease:
-    """Who may command the robot: one operator at a time (thread-safe)."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self.holder: str | None = None
-        self.alive: set[str] = set()
-        self.changes: list[str] = []
-
-    def acquire(self, sender: str) -> tuple[bool, str]:
-        with self._lock:
-            if self.holder in (None, sender):
-                if self.holder is None:
-                    self.changes.append(f"lease granted to {sender}")
-                self.holder = sender
-                return True, "granted"
-            return False, f"the robot is commanded by {self.holder}"
-
-    def release(self, sender: str) -> tuple[bool, str]:
-        with self._lock:
-            if self.holder != sender:
-                return False, f"{sender} does not hold the lease"
-            self.holder = None
-            self.changes.append(f"lease released by {sender}")
-            return True, "released"
-
-    def liveliness(self, identity: str, alive: bool) -> None:
-        with self._lock:
-            if alive:
-                self.alive.add(identity)
-                return
-            self.alive.discard(identity)
-            if self.holder == identity:
-                self.holder = None
-                self.changes.append(f"operator {identity} lost: lease released, targets frozen")
-
-    def current(self) -> str | None:
-        with self._lock:
-            return self.holder
-
-    def drain_changes(self) -> list[str]:
-        with self._lock:
-            changes, self.changes = self.changes, []
-            return changes
+    # SCHED_FIFO priority of the control loop's thread (0: leave the scheduler alone): it then
+    # preempts everything else the machine runs, its own Zenoh threads included. Needs
+    # CAP_SYS_NICE (root, or `setcap cap_sys_nice+ep`, or a systemd unit's CPUSchedulingPolicy).
+    realtime_priority: int = 50
 
 
 class RobotService:
@@ -156,11 +126,12 @@ class RobotService:
             self.retargeter.seiko.set_plain_ik(True)
         self.effector_names = set(self.retargeter.effector_names)
         self.checker = FeasibilityChecker(self.robot, com_margin=self.preset.support.com_margin)
-        self.sequencer = Sequencer(f"robot/{config.robot_id}")
-        self.lease = Lease()
-        self.rejections: Counter[str] = Counter()  # since the last status
-        self.rejected: Counter[str] = Counter()  # over the run, for the summary
-        self._rejection_lock = threading.Lock()
+        # One sequence per key (reference, status, control): a gap in a stream's seq is what a
+        # receiver missed of it.
+        self.sequencers = {kind: Sequencer(f"robot/{config.robot_id}") for kind in (Kind.REFERENCE, Kind.STATUS, Kind.CONTROL_REPLY)}
+        self.lease = Lease(config.lease_timeout)
+        self.rejections = Rejections()
+        self.inbox = Inbox(self.lease, self.rejections, self.effector_names, config.max_command_rate)
         self.events: list[str] = []
         self.faults: list[str] = []
         self.fault_count = 0
@@ -170,6 +141,7 @@ class RobotService:
         self.last_command_time = -np.inf  # perf_counter of the newest accepted command
         self.frozen = True
         self.last_feasible: Reference | None = None
+        self.joint_state: JointState | None = None  # the newest valid measurement
         self._tick_start = time.perf_counter()
         self.published = 0
         self.step_times: deque[float] = deque(maxlen=200_000)
@@ -180,17 +152,20 @@ class RobotService:
         self.infeasible = 0
         self.loop = RateLoop(config.rate)
         self.aligner = PhaseAligner(1.0 / config.rate)
-        self._arrived: list[tuple[bytes, float]] = []  # effector commands seen while waiting, with arrival time
 
-        s, k = session, self.keys
-        self._effector_sub = s.declare_subscriber(k.cmd_effectors, zenoh.handlers.RingChannel(64))
-        self._contact_sub = s.declare_subscriber(k.cmd_contacts, zenoh.handlers.FifoChannel(1024))
-        self._base_wrench_sub = s.declare_subscriber(k.cmd_base_wrench, zenoh.handlers.FifoChannel(64))
-        self._joint_lock = threading.Lock()
-        self._joint_state: bytes | None = None  # the newest joints/state payload
-        self._joint_event = threading.Event()  # set when one arrives (the lock-step tick)
-        self._joints_sub = s.declare_subscriber(k.joints_state, self._on_joint_state)
-        self._wrench_sub = s.declare_subscriber(k.wrench_all, zenoh.handlers.RingChannel(64))
+        s, k, inbox = session, self.keys, self.inbox
+        # Operator keys arrive in Zenoh-side ring buffers (no Python per message on arrival) that
+        # the loop drains while it waits for its tick: a stranger's flood costs a header read per
+        # message in otherwise idle time, not a Python callback contending with the loop.
+        ring = zenoh.handlers.RingChannel(INBOX_RING)
+        self._channels = [
+            (s.declare_subscriber(k.cmd_effectors, ring), inbox.on_effector_commands),
+            (s.declare_subscriber(k.cmd_contacts, zenoh.handlers.RingChannel(INBOX_RING)), inbox.on_contact_command),
+            (s.declare_subscriber(k.cmd_base_wrench, zenoh.handlers.RingChannel(INBOX_RING)), inbox.on_base_wrench),
+            (s.declare_subscriber(k.wrench_all, zenoh.handlers.RingChannel(INBOX_RING)), inbox.on_wrench),
+        ]
+        # Joint states wake the lock-step loop: a callback.
+        self._joints_sub = s.declare_subscriber(k.joints_state, inbox.on_joint_state)
         self._wrenches: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
         self._reference_pub = zsession.declare_publisher(s, k.reference, "reference")
         self._status_pub = zsession.declare_publisher(s, k.status, "status")
@@ -204,46 +179,47 @@ class RobotService:
     # --- callbacks (zenoh threads) ---------------------------------------------------------------
 
     def reject(self, reason: str) -> None:
-        with self._rejection_lock:
-            self.rejections[reason] += 1
-            self.rejected[reason] += 1
+        self.rejections.add(reason)
 
     def _on_info(self, query: zenoh.Query) -> None:
         with query:
             query.reply(self.keys.info, encode_info(self.info()))
 
     def _on_control(self, query: zenoh.Query) -> None:
+        """Acquire or release the lease; every request gets a ControlReply, a malformed one too."""
         with query:
             try:
                 if query.payload is None:
                     raise ProtocolError("empty control request")
                 request = ControlRequest.decode(query.payload.to_bytes())
             except ProtocolError as error:
-                self.reject(f"malformed control request: {error}")
-                query.reply_err(str(error).encode())
+                reason = f"malformed control request: {error}"
+                self.reject(reason)
+                reply = ControlReply(self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), False, self.lease.current() or "", reason)
+                query.reply(self.keys.control, reply.encode())
                 return
-            sender = request.header.sender
+            header, token = request.header, 0
             if request.action is ControlAction.ACQUIRE:
-                granted, reason = self.lease.acquire(sender)
+                granted, reason, token = self.lease.acquire(header.sender, header.lease)
+                if granted:
+                    # A (re)started operator counts its sequence numbers from 1 again.
+                    for key in [k for k in self.last_seq if k[0] == header.sender]:
+                        del self.last_seq[key]
             else:
-                granted, reason = self.lease.release(sender)
-            if granted and request.action is ControlAction.ACQUIRE:
-                # A (re)started operator counts its sequence numbers from 1 again.
-                for key in [k for k in self.last_seq if k[0] == sender]:
-                    del self.last_seq[key]
-            reply = ControlReply(self.sequencer.header(Kind.CONTROL_REPLY), granted, self.lease.current() or "", reason)
+                granted, reason = self.lease.release(header.sender, header.lease)
+            if not granted:
+                self.reject(f"control {request.action.name.lower()} from {header.sender or '?'}: {reason}")
+            reply = ControlReply(
+                self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), granted, self.lease.current() or "", reason, token
+            )
             query.reply(self.keys.control, reply.encode())
 
-    def _on_joint_state(self, sample: zenoh.Sample) -> None:
-        with self._joint_lock:
-            self._joint_state = sample.payload.to_bytes()
-        self._joint_event.set()
-
-    def take_joint_state(self) -> bytes | None:
-        """The newest joints/state payload since the last call, if any."""
-        with self._joint_lock:
-            payload, self._joint_state = self._joint_state, None
-            return payload
+    def collect(self) -> None:
+        """Sort what arrived on the operator and sensor keys (``services.inbox``)."""
+        for subscriber, sort in self._channels:
+            while (sample := subscriber.try_recv()) is not None:
+                sort(sample)
+        self.inbox.flush()
 
     def _on_liveliness(self, sample: zenoh.Sample) -> None:
         identity = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -275,23 +251,13 @@ class RobotService:
     # --- the loop ----------------------------------------------------------------------------------
 
     def initialize(self) -> None:
-        """Start SEIKO from the first measured joint state, or the default posture."""
+        """Start SEIKO from the first valid measured joint state, or the default posture."""
         deadline = time.perf_counter() + self.config.init_timeout
-        joints = None
-        while time.perf_counter() < deadline and joints is None:
-            payload = self.take_joint_state()
-            if payload is None:
-                self._joint_event.wait(0.005)
-                self._joint_event.clear()
-                continue
-            try:
-                state = JointState.decode(payload)
-                if state.positions.shape == (self.robot.nj,):
-                    joints = state.positions
-                else:
-                    self.reject(f"joint state has {state.positions.shape[0]} joints, expected {self.robot.nj}")
-            except ProtocolError as error:
-                self.reject(f"malformed joint state: {error}")
+        while time.perf_counter() < deadline and self.joint_state is None:
+            if self.inbox.joint_state_arrived.wait(0.005):
+                self.inbox.joint_state_arrived.clear()
+                self.poll_joint_state()
+        joints = self.joint_state.positions if self.joint_state is not None else None
         ok = self.retargeter.reset(joints)
         source = "measured joint state" if joints is not None else "the preset's default posture"
         self.events.append(f"initialized from {source}")
@@ -303,8 +269,10 @@ class RobotService:
 
     def run(self, stop: threading.Event) -> dict:
         self.initialize()
+        if self.config.realtime_priority:
+            self.events.append(realtime_priority(self.config.realtime_priority))
         if self.config.lockstep:
-            self._joint_event.set()  # answer the state SEIKO started from: the simulator waits for it
+            self.inbox.joint_state_arrived.set()  # answer the state SEIKO started from: the simulator waits for it
         dt = 1.0 / self.config.rate
         status_every = max(1, int(round(self.config.rate / self.config.status_rate)))
         self.loop = RateLoop(self.config.rate)
@@ -312,13 +280,12 @@ class RobotService:
         while not stop.is_set():
             if self.config.lockstep:
                 # The simulator's next state is the tick (it waits for this reference to step).
-                if not self._joint_event.wait(0.1):
+                if not self.inbox.joint_state_arrived.wait(0.1):
                     continue
-                self._joint_event.clear()
-                self.take_joint_state()
+                self.inbox.joint_state_arrived.clear()
                 self._tick_start = self.loop.mark()
             else:
-                self._tick_start = self.loop.wait(poll=self._collect_commands if self.config.align_to_commands else None)
+                self._tick_start = self.loop.wait(poll=self.collect)
                 if self.config.align_to_commands:
                     self.loop.shift(self.aligner.shift())
             try:
@@ -336,13 +303,17 @@ class RobotService:
 
     def tick(self, dt: float) -> None:
         now = time.perf_counter()
+        self.collect()
+        self.poll_joint_state()
         self.poll_contacts()
         self.poll_base_wrench()
         fresh = self.poll_effector_commands()
         if fresh is not None:
             self.command_ages.append(time.time() - fresh.header.stamp)
+        self.lease.expire_idle(now)
         for change in self.lease.drain_changes():
             self.events.append(change)
+            log.info("%s", change)
         holder = self.lease.current()
         stale = now - self.last_command_time > self.config.command_timeout
         if holder is None or stale:
@@ -360,6 +331,7 @@ class RobotService:
             self.apply_rates(self.last_command)
         self.poll_wrenches(now)
 
+        published = self.retargeter.snapshot()  # the state of the last reference sent
         start = time.perf_counter()
         result = self.retargeter.update(dt, prepare_next=False)
         self.step_times.append(time.perf_counter() - start)
@@ -376,6 +348,8 @@ class RobotService:
         if not report.feasible and not self.config.plain_ik:
             self.infeasible += 1
             self.fault("feasibility check failed: " + report.summary())
+            # Continue from what was published, so the next reference follows on from it.
+            self.retargeter.restore(published)
             self.publish_held()
             return
         self.worst.add(report)
@@ -399,7 +373,7 @@ class RobotService:
         if self.last_feasible is None:
             return
         held = self.last_feasible
-        held.header = self.sequencer.header(Kind.REFERENCE)
+        held.header = self.sequencers[Kind.REFERENCE].header(Kind.REFERENCE)
         held.v = np.zeros_like(held.v)
         self._reference_pub.put(held.encode())
         self.published += 1
@@ -421,7 +395,7 @@ class RobotService:
                 )
             )
         return Reference(
-            self.sequencer.header(Kind.REFERENCE),
+            self.sequencers[Kind.REFERENCE].header(Kind.REFERENCE),
             command.header.seq if command else 0,
             command.header.stamp if command else 0.0,
             ref.q, ref.v, ref.tau, ref.joint_positions_ahead, effectors, ref.base_wrench,
@@ -429,79 +403,61 @@ class RobotService:
 
     # --- commands ----------------------------------------------------------------------------------
 
-    def _accept_header(self, payload: bytes, key: str, kind: Kind):
-        try:
-            header = peek_header(payload)
-        except ProtocolError as error:
-            self.reject(f"malformed {key}: {error}")
-            return None
-        if header.kind is not kind:
-            self.reject(f"{key}: expected {kind.name}, got {header.kind.name}")
-            return None
-        holder = self.lease.current()
-        if header.sender != holder:
-            self.reject(f"{key} from {header.sender or '?'}: not the lease holder ({holder or 'nobody'})")
-            return None
+    def _accept(self, received: Received, key: str) -> bool:
+        """The checks the loop makes on a kept operator message: order and time."""
+        header = received.header
         last = self.last_seq.get((header.sender, key), 0)
         if header.seq <= last:
             self.reject(f"{key} from {header.sender}: out of order (seq {header.seq} after {last})")
-            return None
-        age = time.time() - header.stamp
-        if self.config.max_command_age > 0 and age > self.config.max_command_age:
-            self.reject(f"{key} from {header.sender}: stale ({age * 1e3:.0f} ms old)")
-            return None
-        return header
+            return False
+        return self._fresh(header, f"{key} from {header.sender}")
 
-    def _collect_commands(self) -> None:
-        """While waiting for the tick: note when effector commands arrive (for phase alignment)."""
-        now = time.perf_counter()
-        while (sample := self._effector_sub.try_recv()) is not None:
-            self._arrived.append((sample.payload.to_bytes(), now))
+    def _fresh(self, header, what: str) -> bool:
+        """A stamp neither stale nor in the future (when clocks are trusted: max_command_age > 0)."""
+        if self.config.max_command_age <= 0:
+            return True
+        age = time.time() - header.stamp
+        if age > self.config.max_command_age:
+            self.reject(f"{what}: stale ({age * 1e3:.0f} ms old)")
+            return False
+        if age < -self.config.max_clock_ahead:
+            self.reject(f"{what}: stamped {-age:.3g} s in the future (clocks out of sync?)")
+            return False
+        return True
 
     def poll_effector_commands(self) -> EffectorCommands | None:
-        """The newest valid effector command that arrived since the last tick, if any."""
-        self._collect_commands()
-        arrived, self._arrived = self._arrived, []
-        newest, newest_seq, newest_arrival = None, -1, 0.0
-        for payload, arrival in arrived:
-            header = self._accept_header(payload, "cmd/effectors", Kind.EFFECTOR_COMMANDS)
-            if header is None:
-                continue
-            if header.seq <= newest_seq:
-                self.reject(f"cmd/effectors from {header.sender}: out of order (seq {header.seq} after {newest_seq})")
-                continue
-            newest, newest_seq, newest_arrival = payload, header.seq, arrival
-        if newest is None:
+        """The newest valid effector command of the lease holder since the last tick, if any."""
+        received = self.inbox.effector_command()
+        if received is None or not self._accept(received, "cmd/effectors"):
             return None
         try:
-            message = EffectorCommands.decode(newest)
+            message = EffectorCommands.decode(received.payload)
         except ProtocolError as error:
             self.reject(f"invalid cmd/effectors: {error}")
             return None
         unknown = [c.name for c in message.commands if c.name not in self.effector_names]
         if unknown:
-            self.reject(f"cmd/effectors: unknown effector {unknown[0]!r}")
+            self.reject(f"cmd/effectors: unknown effector {unknown[0][:64]!r}")
             return None
         self.last_seq[(message.header.sender, "cmd/effectors")] = message.header.seq
         self.last_command = message
         self.last_command_time = time.perf_counter()
-        self.aligner.observe(max(0.0, self._tick_start - newest_arrival))
+        self.aligner.observe(max(0.0, self._tick_start - received.arrival))
         return message
 
     def poll_contacts(self) -> None:
-        while (sample := self._contact_sub.try_recv()) is not None:
-            payload = sample.payload.to_bytes()
-            header = self._accept_header(payload, "cmd/contacts", Kind.CONTACT_COMMAND)
-            if header is None:
+        for received in self.inbox.contact_commands():
+            if not self._accept(received, "cmd/contacts"):
                 continue
+            header = received.header
             try:
-                command = ContactCommand.decode(payload)
+                command = ContactCommand.decode(received.payload)
             except ProtocolError as error:
                 self.reject(f"invalid cmd/contacts: {error}")
                 continue
             self.last_seq[(header.sender, "cmd/contacts")] = header.seq
             if command.effector not in self.effector_names:
-                self.reject(f"cmd/contacts: unknown effector {command.effector!r}")
+                self.reject(f"cmd/contacts: unknown effector {command.effector[:64]!r}")
                 continue
             action = ACTIONS[command.action]
             reason = self.retargeter.request_contact(command.effector, action)
@@ -512,13 +468,12 @@ class RobotService:
 
     def poll_base_wrench(self) -> None:
         """The operator's known external base wrench (a payload, a tether): lease holder only."""
-        while (sample := self._base_wrench_sub.try_recv()) is not None:
-            payload = sample.payload.to_bytes()
-            header = self._accept_header(payload, "cmd/base_wrench", Kind.WRENCH)
-            if header is None:
+        for received in self.inbox.base_wrenches():
+            if not self._accept(received, "cmd/base_wrench"):
                 continue
+            header = received.header
             try:
-                message = Wrench.decode(payload)
+                message = Wrench.decode(received.payload)
             except ProtocolError as error:
                 self.reject(f"invalid cmd/base_wrench: {error}")
                 continue
@@ -533,15 +488,39 @@ class RobotService:
             else:
                 self.events.append(f"base wrench {np.round(wrench, 1).tolist()} set by {header.sender}")
 
+    def poll_joint_state(self) -> None:
+        """Validate the newest measured joint state: the right size, finite, within the joints'
+        range (URDF limits, with slack for encoders past a soft stop) and plausible speeds."""
+        received = self.inbox.joint_state()
+        if received is None:
+            return
+        try:
+            state = JointState.decode(received.payload)
+        except ProtocolError as error:
+            self.reject(f"malformed joints/state: {error}")
+            return
+        robot, nj = self.robot, self.robot.nj
+        model = robot.model
+        if state.positions.shape != (nj,):
+            self.reject(f"joints/state has {state.positions.shape[0]} joints, {self.preset.name} has {nj}")
+            return
+        lower = model.lowerPositionLimit[robot.nq_base :] - JOINT_RANGE_SLACK
+        upper = model.upperPositionLimit[robot.nq_base :] + JOINT_RANGE_SLACK
+        outside = np.nonzero((state.positions < lower) | (state.positions > upper))[0]
+        if outside.size:
+            joint = robot.joint_names[outside[0]]
+            self.reject(f"joints/state: {joint} at {state.positions[outside[0]]:.3g} rad, outside its range")
+            return
+        if state.velocities.size and np.any(np.abs(state.velocities) > 10.0 * model.velocityLimit[robot.nv_base :]):
+            self.reject("joints/state: velocities beyond 10x the URDF limits")
+            return
+        self.joint_state = state
+
     def poll_wrenches(self, now: float) -> None:
         """Measured external wrenches (sensors, simulation) feed the admittance of free effectors."""
-        while (sample := self._wrench_sub.try_recv()) is not None:
-            name = str(sample.key_expr).rsplit("/", 1)[-1]
-            if name not in self.effector_names:
-                self.reject(f"wrench for unknown effector {name!r}")
-                continue
+        for name, received in self.inbox.wrenches().items():
             try:
-                message = Wrench.decode(sample.payload.to_bytes())
+                message = Wrench.decode(received.payload)
             except ProtocolError as error:
                 self.reject(f"invalid wrench/{name}: {error}")
                 continue
@@ -549,13 +528,16 @@ class RobotService:
             if message.frame is WrenchFrame.LOCAL:
                 _, rotation = self.retargeter.effector_pose(name)
                 wrench = np.concatenate((rotation @ wrench[:3], rotation @ wrench[3:]))
-            self._wrenches[name] = (wrench, now)
+            self._wrenches[name] = (wrench, received.arrival)
         if not self.config.admittance:
             return
         for name, (wrench, arrival) in self._wrenches.items():
             # Pushes act even while the operator's targets are frozen: the robot stays compliant.
             fresh = now - arrival < self.config.wrench_timeout
-            self.retargeter.set_external_wrench(name, wrench if fresh else None)
+            reason = self.retargeter.set_external_wrench(name, wrench if fresh else None)
+            if reason:
+                self.reject(f"wrench/{name}: {reason}")
+                self._wrenches[name] = (np.zeros(6), arrival)
 
     def apply_poses(self, message: EffectorCommands) -> None:
         for command in message.commands:
@@ -571,10 +553,13 @@ class RobotService:
 
     def apply_rates(self, message: EffectorCommands) -> None:
         for command in message.commands:
+            reasons = []
             if np.any(command.linear_velocity) or np.any(command.angular_velocity):
-                self.retargeter.set_velocity_command(command.name, command.linear_velocity, command.angular_velocity)
+                reasons.append(self.retargeter.set_velocity_command(command.name, command.linear_velocity, command.angular_velocity))
             if command.normal_force_rate:
-                self.retargeter.set_normal_force_velocity(command.name, command.normal_force_rate)
+                reasons.append(self.retargeter.set_normal_force_velocity(command.name, command.normal_force_rate))
+            for reason in filter(None, reasons):
+                self.reject(f"cmd/effectors: {reason}")
 
     # --- status ----------------------------------------------------------------------------------
 
@@ -593,12 +578,10 @@ class RobotService:
                     position, pin.Quaternion(rotation).coeffs(),
                 )
             )
-        with self._rejection_lock:
-            rejections = list(self.rejections.items())
-            self.rejections.clear()
+        rejections = self.rejections.drain()
         torque = np.abs(retargeter.seiko.tau) / retargeter.seiko.tau_max
         status = Status(
-            self.sequencer.header(Kind.STATUS),
+            self.sequencers[Kind.STATUS].header(Kind.STATUS),
             self.state,
             self.lease.current() or "",
             self.loop.ticks,
@@ -612,7 +595,7 @@ class RobotService:
             top,
             retargeter.active_constraints()[:16],
             self.faults[-8:],
-            rejections[:64],
+            rejections,
             self.events[-32:],
         )
         self.events.clear()
@@ -643,19 +626,29 @@ class RobotService:
                 key: getattr(self.worst, key)
                 for key in ("base_residual", "torque_ratio", "friction_ratio", "cop_ratio", "com_margin")
             },
-            "rejected": dict(self.rejected),
+            "rejected": self.rejections.totals(),
         }
 
     def close(self) -> None:
         for entity in (
-            self._effector_sub, self._contact_sub, self._base_wrench_sub, self._joints_sub, self._wrench_sub,
-            self._reference_pub, self._status_pub,
+            *(subscriber for subscriber, _ in self._channels), self._joints_sub, self._reference_pub, self._status_pub,
             self._info_queryable, self._control_queryable, self._liveliness_sub, self._token,
         ):
             try:
                 entity.undeclare()
             except Exception:  # noqa: BLE001 - best effort at shutdown
                 pass
+
+
+def realtime_priority(priority: int) -> str:
+    """Run the calling thread under SCHED_FIFO at ``priority``; says what happened."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as error:
+        log.info("control loop at normal priority (SCHED_FIFO %d refused: %s)", priority, error)
+        return f"control loop at normal priority (real-time priority refused: {error})"
+    log.info("control loop thread at SCHED_FIFO priority %d", priority)
+    return f"control loop at real-time priority {priority} (SCHED_FIFO)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -671,6 +664,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-admittance", action="store_true", help="ignore measured wrenches on free effectors")
     parser.add_argument("--no-phase-alignment", action="store_true",
                         help="keep the tick phase fixed instead of aligning it to the operator's commands")
+    parser.add_argument("--priority", type=int, default=50, metavar="P",
+                        help="SCHED_FIFO priority of the control loop, 1..99, where permitted (0: normal scheduling; "
+                             "default: 50)")
     parser.add_argument("--lockstep", action="store_true",
                         help="tick once per joint state from a simulator in lock-step (seiko adapter sim --lockstep) "
                              "instead of by the clock: simulations then measure balance, not the scheduler")
@@ -682,7 +678,7 @@ def main(args: argparse.Namespace) -> int:
         preset=args.preset, robot_id=args.robot_id, rate=args.rate, init_timeout=args.init_timeout,
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
         solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
-        align_to_commands=not args.no_phase_alignment, lockstep=args.lockstep,
+        align_to_commands=not args.no_phase_alignment, lockstep=args.lockstep, realtime_priority=args.priority,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -182,7 +182,9 @@ def test_udp_datagrams_are_lost_at_the_given_rate_and_delayed(relay_to_echo):
         receiver.join()
     # Each round trip crosses twice: ~19 % of them are lost.
     assert 0.1 < 1 - len(echoes) / count < 0.3
-    assert all(0.02 <= rtt < 0.1 for _, rtt in echoes)
+    # Two crossings of at least 10 ms each; the relay's own median says 10..30 ms each way (the
+    # round trips' maximum also counts how late a loaded machine ran relay and echo: not asserted).
+    assert all(0.02 <= rtt for _, rtt in echoes)
     assert [index for index, _ in echoes] == sorted(index for index, _ in echoes)
     relay.command("partition")
     s2 = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -191,3 +193,7 @@ def test_udp_datagrams_are_lost_at_the_given_rate_and_delayed(relay_to_echo):
     with pytest.raises(TimeoutError):
         s2.recv(64)
     s2.close()
+    stats = relay.stop()
+    for name, direction in stats.items():
+        if name.startswith("udp") and direction["forwarded"]:
+            assert 10 <= direction["delay_ms"]["p50"] <= 30, (name, direction)

@@ -90,14 +90,16 @@ def test_every_message_round_trips(message):
 def test_the_encoding_is_zenoh_ext_serialization():
     """A Rust/C++/Python zenoh-ext client reads our bytes, and we read theirs."""
     ours = ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactActionCode.DISABLE).encode()
-    theirs = z_serialize((UInt8(SCHEMA_VERSION), UInt8(2), UInt64(42), 1765500000.25, "alice", "right_foot", UInt8(1))).to_bytes()
+    theirs = z_serialize(
+        (UInt8(SCHEMA_VERSION), UInt8(2), UInt64(42), 1765500000.25, UInt64(0), "alice", "right_foot", UInt8(1))
+    ).to_bytes()
     assert ours == theirs
-    typ = tuple[UInt8, UInt8, UInt64, float, str, UInt64, float, list[float], list[float], list[float], list[float],
-                list[float], list[tuple[str, UInt8, list[float], list[float], list[float], list[float]]]]
+    typ = tuple[UInt8, UInt8, UInt64, float, UInt64, str, UInt64, float, list[float], list[float], list[float],
+                list[float], list[float], list[tuple[str, UInt8, list[float], list[float], list[float], list[float]]]]
     fields = z_deserialize(typ, zenoh.ZBytes(reference().encode()))
-    assert fields[4] == "alice" and fields[5] == 7 and fields[7] == list(np.arange(35.0))
-    assert fields[11] == list(np.zeros(6))  # the base wrench
-    assert fields[12][0][0] == "left_foot" and fields[12][0][2] == list(np.arange(6.0))
+    assert fields[5] == "alice" and fields[6] == 7 and fields[8] == list(np.arange(35.0))
+    assert fields[12] == list(np.zeros(6))  # the base wrench
+    assert fields[13][0][0] == "left_foot" and fields[13][0][2] == list(np.arange(6.0))
 
 
 def test_sequencer_numbers_increase_and_stamp_the_time():
@@ -126,8 +128,29 @@ def test_validation_rejects_what_must_never_be_applied():
     for fragment, payload in bad.items():
         with pytest.raises(ProtocolError, match=fragment):
             EffectorCommands.decode(payload)
-    # A velocity-only entry carries no pose: its zero quaternion is not checked.
-    EffectorCommands.decode(command(mode=PoseMode.NONE, orientation=np.zeros(4)))
+    # A velocity-only entry carries no pose, but garbage in it is still garbage.
+    with pytest.raises(ProtocolError, match="norm 0.0000"):
+        EffectorCommands.decode(command(mode=PoseMode.NONE, orientation=np.zeros(4)))
+    EffectorCommands.decode(command(mode=PoseMode.NONE))  # the default unit quaternion
+
+
+@pytest.mark.parametrize("stamp", [float("nan"), float("inf"), float("-inf")])
+def test_a_header_whose_stamp_is_not_a_time_is_malformed(stamp):
+    payload = ContactCommand(Header(Kind.CONTACT_COMMAND, 3, stamp, "eve"), "left_hand", ContactActionCode.ENABLE).encode()
+    with pytest.raises(ProtocolError, match="not a time"):
+        ContactCommand.decode(payload)
+    with pytest.raises(ProtocolError, match="not a time"):
+        peek_header(payload)
+
+
+def test_seq_starts_at_one_and_the_lease_token_travels_in_the_header():
+    with pytest.raises(ProtocolError, match="seq 0"):
+        peek_header(ContactCommand(Header(Kind.CONTACT_COMMAND, 0, 1.0, "eve"), "x", ContactActionCode.ENABLE).encode())
+    sequencer = Sequencer("alice")
+    sequencer.lease = 2**63 - 1
+    assert peek_header(ContactCommand(sequencer.header(Kind.CONTACT_COMMAND), "x", ContactActionCode.ENABLE).encode()).lease == 2**63 - 1
+    reply = ControlReply.decode(ControlReply(header(Kind.CONTROL_REPLY), True, "alice", "granted", 12345).encode())
+    assert reply.lease == 12345
 
 
 DECODERS = [EffectorCommands, ContactCommand, Reference, JointState, Wrench, ControlRequest, ControlReply, Status]

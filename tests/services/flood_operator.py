@@ -1,5 +1,8 @@
-"""A separate process that floods ``cmd/effectors``: ``python flood_operator.py ENDPOINT NAME RATE SECONDS POS QUAT``.
+"""A separate process that floods ``cmd/effectors``:
+``python flood_operator.py ENDPOINT NAME RATE SECONDS POS QUAT [KEY]``.
 
+KEY (default: the robot's ``cmd/effectors``) lets a test send the very same flood where nobody
+listens, to measure what the flood costs the machine apart from what it costs the robot.
 Prints how many commands it sent.
 """
 
@@ -15,7 +18,8 @@ from seiko.protocol import EffectorCommand, EffectorCommands, Keys, Kind, PoseMo
 endpoint, name, rate, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
 position, orientation = np.array(json.loads(sys.argv[5])), np.array(json.loads(sys.argv[6]))
 session = zenoh.open(zenoh.Config.from_json5(json.dumps(zenoh_config(connect=(endpoint,)))))
-publisher = session.declare_publisher(Keys("robot").cmd_effectors, express=True)
+key = sys.argv[7] if len(sys.argv) > 7 else Keys("robot").cmd_effectors
+publisher = session.declare_publisher(key, express=True)
 sequencer = Sequencer(name)
 command = [EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, position, orientation)]
 time.sleep(0.5)

@@ -127,7 +127,8 @@ def test_plane_wrenches_are_rotated_to_the_world_and_points_to_their_contact_fra
     assert plane.local[2] == 400.0 and plane.vertices.shape == (4, 3)
     friction, cop = contact_ratios(foot, wrench)
     half_x, half_y = foot.cop_half_size
-    assert friction == pytest.approx(10.0 / (foot.friction * 400.0))
+    # Against the usable Coulomb cone (the safety factor times μ), on the tangential norm.
+    assert friction == pytest.approx(10.0 / (foot.friction_safety * foot.friction * 400.0))
     assert cop == pytest.approx(max(2.0 / (half_x * 400.0), 1.0 / (half_y * 400.0)))
     hand = TALOS.effector("left_hand")
     wall = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], float)  # C: z = -x (the wall's normal)

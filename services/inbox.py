@@ -1,0 +1,201 @@
+"""What the robot service receives, sorted as it arrives: kept, or rejected with its reason.
+
+Each arriving message (the robot service drains them from Zenoh's ring buffers while it waits
+for its tick) gets only what is cheap, before any message body is decoded: read the header,
+check its kind, and for operator keys (``cmd/*``) check the lease — sender *and* token
+(``services.lease``) — and a per-key rate limit. A stranger's flood then costs a header read
+per message and never displaces the lease holder's commands. What is kept waits for the control
+loop, bounded:
+
+- ``cmd/effectors``: the newest accepted message only (each one supersedes the last);
+- ``cmd/contacts``, ``cmd/base_wrench``: in order, up to a queue length (overflow is rejected);
+- ``wrench/<effector>``: the newest per known effector; ``joints/state``: the newest.
+
+The loop decodes and validates the bodies (``RobotService``). The inbox is fed from the loop's
+thread (``RobotService.collect``); joint states, which wake the lock-step loop, come from a
+Zenoh callback, hence the lock.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import zenoh
+
+from seiko.protocol import SCHEMA_VERSION, Header, Kind, ProtocolError, peek_header
+from services.lease import Lease
+from services.rejections import Rejections
+
+
+# Offsets in a header (seiko.protocol): version u8, kind u8, seq u64, stamp f64, lease u64, sender.
+_LEASE, _SENDER = 18, 26
+
+
+@dataclass
+class Received:
+    """A message kept for the loop: its bytes, its header and when it arrived (``perf_counter``)."""
+
+    payload: bytes
+    header: Header
+    arrival: float
+
+
+class TokenBucket:
+    """At most ``rate`` messages per second on average, ``burst`` at once."""
+
+    def __init__(self, rate: float, burst: float) -> None:
+        self.rate, self.burst = rate, burst
+        self.tokens, self.last = burst, time.perf_counter()
+
+    def take(self, now: float) -> bool:
+        self.tokens = min(self.burst, self.tokens + (now - self.last) * self.rate)
+        self.last = now
+        if self.tokens < 1.0:
+            return False
+        self.tokens -= 1.0
+        return True
+
+
+class Inbox:
+    def __init__(
+        self, lease: Lease, rejections: Rejections, effectors: set[str], command_rate: float = 1000.0,
+        queue: int = 256,
+    ) -> None:
+        self.lease, self.rejections, self.effectors = lease, rejections, effectors
+        self._lock = threading.Lock()
+        self._effector_command: Received | None = None
+        self._contacts: deque[Received] = deque()
+        self._base_wrenches: deque[Received] = deque()
+        self._wrenches: dict[str, Received] = {}
+        self._joint_state: Received | None = None
+        self.joint_state_arrived = threading.Event()  # the lock-step tick
+        self.queue = queue
+        self._buckets = {key: TokenBucket(command_rate, command_rate / 10.0) for key in ("cmd/effectors", "cmd/contacts", "cmd/base_wrench")}
+        self._refused: Counter[tuple[str, bytes]] = Counter()  # the flood path, worded at flush
+
+    # --- sorting what arrives ------------------------------------------------------------------------
+
+    def _header(self, sample: zenoh.Sample, key: str, kind: Kind, payload: bytes | None = None) -> Received | None:
+        payload = sample.payload.to_bytes() if payload is None else payload
+        try:
+            header = peek_header(payload)
+        except ProtocolError as error:
+            self.rejections.add(f"malformed {key}: {error}")
+            return None
+        if header.kind is not kind:
+            self.rejections.add(f"{key}: expected {kind.name}, got {header.kind.name}")
+            return None
+        return Received(payload, header, time.perf_counter())
+
+    def _operator(self, sample: zenoh.Sample, key: str, kind: Kind) -> Received | None:
+        """An operator command: from the lease holder, with its token, within the rate limit."""
+        payload = sample.payload.to_bytes()
+        token = self.lease.token  # an int read: no lock needed to compare against it
+        if len(payload) > _SENDER and payload[0] == SCHEMA_VERSION and payload[1] == kind and (
+            not token or int.from_bytes(payload[_LEASE:_SENDER], "little") != token
+        ):
+            # The flood path: not the holder's token. Counted by (key, sender bytes); the reason is
+            # worded once per status (``flush``), not per message.
+            size = payload[_SENDER]
+            self._refused[(key, payload[_SENDER + 1 : _SENDER + 1 + min(size, 64)] if size < 0x80 else b"?")] += 1
+            return None
+        received = self._header(sample, key, kind, payload)
+        if received is None:
+            return None
+        header = received.header
+        refused = self.lease.check(header.sender, header.lease)
+        if refused is not None:
+            self.rejections.add(f"{key} from {header.sender or '?'}: {refused}")
+            return None
+        self.lease.heard(received.arrival)
+        with self._lock:
+            allowed = self._buckets[key].take(received.arrival)
+        if not allowed:
+            self.rejections.add(f"{key} from {header.sender}: rate limit ({self._buckets[key].rate:.0f}/s)")
+            return None
+        return received
+
+    def on_effector_commands(self, sample: zenoh.Sample) -> None:
+        received = self._operator(sample, "cmd/effectors", Kind.EFFECTOR_COMMANDS)
+        if received is not None:
+            with self._lock:
+                self._effector_command = received
+
+    def on_contact_command(self, sample: zenoh.Sample) -> None:
+        self._enqueue(self._operator(sample, "cmd/contacts", Kind.CONTACT_COMMAND), self._contacts, "cmd/contacts")
+
+    def on_base_wrench(self, sample: zenoh.Sample) -> None:
+        self._enqueue(self._operator(sample, "cmd/base_wrench", Kind.WRENCH), self._base_wrenches, "cmd/base_wrench")
+
+    def _enqueue(self, received: Received | None, queue: deque[Received], key: str) -> None:
+        if received is None:
+            return
+        with self._lock:
+            if len(queue) < self.queue:
+                queue.append(received)
+                return
+        self.rejections.add(f"{key} from {received.header.sender}: queue full ({self.queue}), the loop is behind")
+
+    def on_wrench(self, sample: zenoh.Sample) -> None:
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        if name not in self.effectors:
+            self.rejections.add(f"wrench for unknown effector {name[:64]!r}")
+            return
+        received = self._header(sample, f"wrench/{name}", Kind.WRENCH)
+        if received is not None:
+            with self._lock:
+                self._wrenches[name] = received
+
+    def on_joint_state(self, sample: zenoh.Sample) -> None:
+        received = self._header(sample, "joints/state", Kind.JOINT_STATE)
+        if received is not None:
+            with self._lock:
+                self._joint_state = received
+            self.joint_state_arrived.set()
+
+    def flush(self) -> None:
+        """Word and count the commands refused on the flood path since the last flush."""
+        if not self._refused:
+            return
+        refused, self._refused = self._refused, Counter()
+        holder = self.lease.current()
+        for (key, sender), count in refused.items():
+            name = sender.decode(errors="replace") or "?"
+            if holder is None:
+                why = "not the lease holder (nobody holds it)"
+            elif name == holder:
+                why = "wrong lease token"
+            else:
+                why = f"not the lease holder ({holder})"
+            self.rejections.add(f"{key} from {name}: {why}", count)
+
+    # --- the loop's side -------------------------------------------------------------------------
+
+    def effector_command(self) -> Received | None:
+        """The newest effector command kept since the last call."""
+        with self._lock:
+            received, self._effector_command = self._effector_command, None
+            return received
+
+    def contact_commands(self) -> list[Received]:
+        with self._lock:
+            received, self._contacts = list(self._contacts), deque()
+            return received
+
+    def base_wrenches(self) -> list[Received]:
+        with self._lock:
+            received, self._base_wrenches = list(self._base_wrenches), deque()
+            return received
+
+    def wrenches(self) -> dict[str, Received]:
+        with self._lock:
+            received, self._wrenches = self._wrenches, {}
+            return received
+
+    def joint_state(self) -> Received | None:
+        with self._lock:
+            received, self._joint_state = self._joint_state, None
+            return received
