@@ -21,7 +21,7 @@ import zenoh
 
 from deploy_stack import Credentials, wait_for
 from harness import Process, free_port
-from seiko.protocol import ControlAction, EffectorCommand, Keys, PoseMode, Reference, Status
+from seiko.protocol import EffectorCommand, Keys, PoseMode, Reference, Status
 from services.operator import OperatorClient
 
 pytestmark = pytest.mark.integration
@@ -165,15 +165,16 @@ class References:
 
 
 def try_to_command(client: OperatorClient, status: Status, seconds: float) -> bool:
-    """Ask for the lease, then stream a target 0.1 m above the hand; returns "granted"."""
-    reply = client.request_control(ControlAction.ACQUIRE, timeout=1.0)
+    """Ask for the lease (its token kept for the commands), then stream a target 0.1 m above the
+    hand; returns "granted"."""
+    granted = client.acquire(timeout=1.0)
     pose = status.effector("left_hand")
     command = EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, pose.position + [0.0, 0.0, 0.1], pose.orientation)
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         client.send_effectors([command])
         time.sleep(0.01)
-    return reply is not None and reply.granted
+    return granted
 
 
 @pytest.mark.parametrize(
@@ -221,7 +222,7 @@ def test_the_operator_identity_commands_the_robot(secured: Secured, observer: Op
     assert observer.latest_status().lease_holder == "alice"
     assert after[-1].command_seq > 0
     assert hand(after[-1]).target_position[2] - start[2] > 0.01  # on its way up
-    operator.request_control(ControlAction.RELEASE)
+    operator.release()
     wait_for(lambda: observer.latest_status().lease_holder == "", 2.0, "the lease released")
 
 
