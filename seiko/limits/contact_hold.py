@@ -1,0 +1,35 @@
+"""An enabled contact stays where it was made (§3.3, 1–2)::
+
+    plane:  J^W v = [ p_t − p ; log3(R_t Rᵀ) ] / dt      (6 rows)
+    point:  J^W_lin v = (p_t − p) / dt                   (3 rows; it may turn about the point)
+
+The right-hand side is a first-order drift correction: any numerical slip is undone at the
+next step. No clamp.
+"""
+
+from __future__ import annotations
+
+import pinocchio as pin
+
+from seiko.contact import EffectorState
+from seiko.limits.limit import Equality
+from seiko.linearization import Linearization, Variables
+
+
+class ContactHold(Equality):
+    def __init__(self, contact: EffectorState) -> None:
+        self.contact = contact
+        self.name = f"hold/{contact.name}"
+
+    def rows(self, variables: Variables) -> int:
+        return 6 if self.contact.is_plane else 3
+
+    def matrix(self, lin: Linearization, out) -> None:
+        J = lin.jacobians[self.contact.name]
+        out[:, : lin.variables.nv] = J if self.contact.is_plane else J[:3]
+
+    def rhs(self, lin: Linearization, out) -> None:
+        contact, placement, inv_dt = self.contact, lin.placement(self.contact), 1.0 / lin.dt
+        out[:3] = (contact.target_position - placement.translation) * inv_dt
+        if contact.is_plane:
+            out[3:] = pin.log3(contact.target_rotation @ placement.rotation.T) * inv_dt

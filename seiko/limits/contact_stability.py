@@ -1,0 +1,36 @@
+"""Contact stability of the next wrench (§4): ``lower <= M_c (λ_c + dt λ̇_c) <= upper``.
+
+``M_c`` is the contact's cone (``seiko.contact``): for a plane the inscribed friction pyramid,
+the centre of pressure in its rectangle and the yaw-torque bounds (17 rows); for a point the
+pyramid (5 rows). The first row is the normal force, kept in ``[f_min, f_max]`` — bounds that
+the contact-switching state machine moves (the floor ratchets up while a contact loads).
+"""
+
+from __future__ import annotations
+
+from seiko.contact import EffectorState
+from seiko.limits.limit import Inequality
+from seiko.linearization import Linearization, Variables
+
+
+class ContactStability(Inequality):
+    def __init__(self, contact: EffectorState) -> None:
+        self.contact = contact
+        self.name = contact.name
+
+    def rows(self, variables: Variables) -> int:
+        return self.contact.stability_matrix.shape[0]
+
+    def matrix(self, lin: Linearization, out) -> None:
+        out[:, lin.variables.of_contact(self.contact.name)] = lin.dt * self.contact.stability_matrix
+
+    def bounds(self, lin: Linearization, lower, upper) -> None:
+        contact = self.contact
+        current = contact.stability_matrix @ contact.wrench
+        lower[:] = -current
+        upper[:] = float("inf")
+        lower[0] += contact.normal_force_min
+        upper[0] = contact.normal_force_max - current[0]
+
+    def names(self, variables: Variables) -> list[str]:
+        return [f"{self.contact.name}/{row}" for row in self.contact.row_names]

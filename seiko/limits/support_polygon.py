@@ -1,0 +1,37 @@
+"""The centre of mass keeps a margin inside a support polygon (flat ground; ``seiko.support``).
+
+With the polygon ``A c <= b`` and the margin ``m``, as a barrier like the joint limits — a step
+covers at most ``k`` of the room left, so the CoM slows down into the margin instead of
+stopping there in one tick::
+
+    A J_c,xy v <= k · max(b − m − A c_xy, 0) / dt
+
+(where the room is negative — a contact being released — it may not get worse).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from seiko.limits.limit import Inequality
+from seiko.linearization import Linearization, Variables
+from seiko.support import SupportPolygon
+
+
+class SupportPolygonLimit(Inequality):
+    def __init__(self, polygon: SupportPolygon, margin: float, gain: float, name: str = "support") -> None:
+        self.polygon, self.margin, self.gain, self.name = polygon, margin, gain, name
+
+    def rows(self, variables: Variables) -> int:
+        return len(self.polygon.b)
+
+    def matrix(self, lin: Linearization, out) -> None:
+        out[:, : lin.variables.nv] = self.polygon.A @ lin.com_jacobian[:2]
+
+    def bounds(self, lin: Linearization, lower, upper) -> None:
+        room = self.polygon.b - self.margin - self.polygon.A @ lin.com[:2]
+        lower[:] = -np.inf
+        upper[:] = (self.gain / lin.dt) * np.maximum(room, 0.0)
+
+    def names(self, variables: Variables) -> list[str]:
+        return [f"{self.name}/edge_{i}" for i in range(len(self.polygon.b))]

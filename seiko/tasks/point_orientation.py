@@ -1,0 +1,38 @@
+"""The orientation of an enabled point contact toward its target (§3.2 term 5)::
+
+    J^W_ang v = clampNorm(log3(R_t Rᵀ), c_R) / dt
+
+A point contact holds its position (``seiko.limits.ContactHold``) but not its orientation: the
+effector may turn about the contact point, and this term keeps it near the target.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.contact import EffectorState
+from seiko.filters import clamp_norm
+from seiko.linearization import Linearization, Variables
+from seiko.tasks.task import Task
+
+
+class PointOrientationTask(Task):
+    def __init__(self, effector: EffectorState) -> None:
+        self.effector = effector
+        self.name = f"orientation/{effector.name}"
+        self._weights = np.full(3, effector.spec.weight_orientation)
+
+    def rows(self, variables: Variables) -> int:
+        return 3
+
+    def weights(self) -> np.ndarray:
+        return self._weights
+
+    def matrix(self, lin: Linearization, out: np.ndarray) -> None:
+        out[:, : lin.variables.nv] = lin.jacobians[self.effector.name][3:]
+
+    def target(self, lin: Linearization, out: np.ndarray) -> None:
+        effector, placement = self.effector, lin.placement(self.effector)
+        error = pin.log3(effector.target_rotation @ placement.rotation.T)
+        out[:] = clamp_norm(error, effector.spec.clamp_orientation) / lin.dt
