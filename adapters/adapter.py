@@ -71,8 +71,11 @@ class AdapterConfig:
     identity: str = "adapter"
     # Lock-step (simulators): step once per reference, the robot service ticking once per joint
     # state (``seiko robot --lockstep``), instead of both following the clock. A reference that
-    # does not come within ``lockstep_timeout`` s (wall) lets the simulation step on, holding.
+    # does not come within ``lockstep_resend`` s has been lost (the reference key drops under
+    # congestion): the state is sent again. After ``lockstep_timeout`` s (wall) the simulation
+    # steps on, holding.
     lockstep: bool = False
+    lockstep_resend: float = 0.05
     lockstep_timeout: float = 2.0
 
 
@@ -107,6 +110,8 @@ class AdapterNode:
         self._last_reference_time = -np.inf
         self._subscriber = session.declare_subscriber(keys.reference, self._on_reference)
         self._state_pub = self._declare(keys.joints_state)
+        self._last_state: bytes | None = None  # re-sent in lock-step when its answer is lost
+        self.lockstep_resends = 0
         self._wrench_pubs: dict[str, zenoh.Publisher] = {}
         self._token = session.liveliness().declare_token(keys.alive("adapter", config.identity))
         self._push_sub = session.declare_subscriber(keys.sim_push("*"), zenoh.handlers.RingChannel(64))
@@ -170,9 +175,10 @@ class AdapterNode:
         if not measurement.valid:
             return measurement
         header = self.sequencer.header(Kind.JOINT_STATE)
-        self._state_pub.put(
-            JointState(header, measurement.positions, measurement.velocities, measurement.torques, measurement.base_pose).encode()
-        )
+        self._last_state = JointState(
+            header, measurement.positions, measurement.velocities, measurement.torques, measurement.base_pose
+        ).encode()
+        self._state_pub.put(self._last_state)
         for name, wrench in measurement.wrenches.items():
             publisher = self._wrench_pubs.get(name)
             if publisher is None:
@@ -212,7 +218,7 @@ class AdapterNode:
         while not stop.is_set():
             if self.config.lockstep:
                 # Each tick publishes the state the robot answers; step when the answer is here.
-                if not self._arrived.wait(self.config.lockstep_timeout):
+                if not self._wait_for_answer():
                     waited += 1
                 self._arrived.clear()
                 loop.mark()
@@ -233,7 +239,21 @@ class AdapterNode:
             "latency_ms": [latency50 * 1e3, latency99 * 1e3],
             "period_jitter_p99_us": loop.jitter_p99() * 1e6,
             "lockstep_timeouts": waited,
+            "lockstep_resends": self.lockstep_resends,
         }
+
+    def _wait_for_answer(self) -> bool:
+        """Lock-step: wait for the reference that answers the last state, sending the state
+        again every ``lockstep_resend`` s (one of the two was dropped); False after
+        ``lockstep_timeout`` s."""
+        deadline = time.perf_counter() + self.config.lockstep_timeout
+        while not self._arrived.wait(self.config.lockstep_resend):
+            if time.perf_counter() > deadline:
+                return False
+            if self._last_state is not None:
+                self.lockstep_resends += 1
+                self._state_pub.put(self._last_state)
+        return True
 
     def close(self) -> None:
         for entity in (self._subscriber, self._push_sub, self._state_pub, self._token, *self._wrench_pubs.values()):

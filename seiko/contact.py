@@ -128,13 +128,36 @@ def stability_bounds(rows: int, f_min: float, f_max: float) -> tuple[np.ndarray,
     return lower, upper
 
 
-class ContactPhase(str, Enum):
+class CodedEnum(str, Enum):
+    """A str enum whose members also carry ``code``, their number on the wire (``seiko.protocol``
+    sends it as a u8): the value names the member in logs, scenarios and dashboards, the code is
+    fixed by the protocol. Members are declared as ``NAME = "value", code``."""
+
+    code: int
+
+    def __new__(cls, value: str, code: int) -> CodedEnum:
+        member = str.__new__(cls, value)
+        member._value_ = value
+        member.code = code
+        return member
+
+
+class ContactPhase(CodedEnum):
     """Where an effector is in the contact-switching state machine (§7.3)."""
 
-    DISABLED = "disabled"  # free effector, pose-tracked
-    ENABLING = "enabling"  # in contact, force floor still ramping up to its desired minimum
-    ENABLED = "enabled"
-    DISABLING = "disabling"  # in contact, load being ramped off before release
+    DISABLED = "disabled", 0  # free effector, pose-tracked
+    ENABLING = "enabling", 1  # in contact, force floor still ramping up to its desired minimum
+    ENABLED = "enabled", 2
+    DISABLING = "disabling", 3  # in contact, load being ramped off before release
+
+
+class ContactAction(CodedEnum):
+    """What an operator asks of a contact: make it, break it, or switch push mode on or off."""
+
+    ENABLE = "enable", 0
+    DISABLE = "disable", 1
+    PUSH_ON = "push_on", 2
+    PUSH_OFF = "push_off", 3
 
 
 @dataclass

@@ -1,15 +1,18 @@
 """The wire protocol: key expressions, messages, their encoding and their validation.
 
 Every process (operator, robot service, adapters, monitor, clients in other languages) speaks
-this. ``docs/protocol.md`` is the reference for people writing clients; this module is the
-implementation. It has no networking: services and adapters hand the bytes to Zenoh.
+this. ``docs/protocol.md`` is the reference for people writing clients (the tests check its field
+tables against the schemas below); this module is the implementation. It has no networking:
+services and adapters hand the bytes to Zenoh (the transport settings — QoS, Zenoh configuration —
+are in ``services/session.py``).
 
 Encoding: the **zenoh-ext serialization format** (what ``zenoh.ext.z_serialize`` writes and
 ``z_deserialize`` / zenoh-cpp ``ext::deserialize`` / Rust ``zenoh_ext::z_deserialize`` read):
 little-endian fixed-size scalars, sequences, strings and maps as a LEB128 length then the
-elements, tuples (messages) as their fields back to back. It is written here directly so that
-numpy arrays go out without conversion (a ``list[float64]`` is a length and the raw buffer), and
-so that this package stays free of transport imports. The tests check byte equality with zenoh.
+elements, tuples (messages, and the structs nested in them) as their fields back to back. It is
+written here directly so that numpy arrays go out without conversion (a ``list[float64]`` is a
+length and the raw buffer) and come in as views of the payload, and so that this package stays
+free of transport imports. The tests check byte equality with zenoh.
 
 Every message starts with the same header::
 
@@ -19,27 +22,52 @@ Receivers drop messages whose ``seq`` is not newer than the last one from the sa
 (out of order, duplicates) and measure latency from ``stamp``. ``lease`` is the token the robot
 gave the operator holding the ``control`` lease: every operator command carries it, anything
 else carries 0. A header is malformed when its stamp is not finite or its seq is 0.
+
+Each message (and each struct nested in one, and the header) is a plain dataclass with a
+``SCHEMA``: its fields in wire order, each a ``Field`` with a wire type (``U8``, ``U32``, ``U64``,
+``F64``, ``BOOL``, ``Code`` — an enum as a u8, e.g. ``seiko.contact.ContactPhase`` —, ``Str``,
+``F64s``, ``List`` of any of them, ``Tuple``, or a nested struct's schema), the checks its value
+must pass (an exact size, finite), then the rules (``Rule``) the whole must satisfy.
+``wire_struct`` / ``wire_message`` compile it once, at import, into the class's ``encode``,
+``decode`` and ``validate``. Decoding raises ``ProtocolError`` and nothing else, whatever the
+bytes, checking in this order: the header, the bytes of the body (truncated, a length beyond its
+limit, not UTF-8, an unknown enum code), trailing bytes, the field checks (in wire order, each
+nested struct's own checks and rules at its place), then the rules.
 """
 
 from __future__ import annotations
 
 import json
-import math
-import struct
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
 
+from seiko.contact import ContactAction, ContactPhase
+from seiko.wire import (
+    BOOL,
+    F64,
+    U32,
+    U64,
+    Code,
+    F64s,
+    Field,
+    List,
+    ProtocolError,
+    Reader,
+    Rule,
+    Scalar,
+    Schema,
+    Str,
+    Tuple,
+    wire_struct,
+)
+
 SCHEMA_VERSION = 2
 DEFAULT_ROBOT_ID = "robot"
 MAX_NAME = 256  # bytes of a sender or effector name
-DEFAULT_ROBOT_PORT = 7447
-
-
-class ProtocolError(ValueError):
-    """A payload that cannot be decoded, or a message that fails validation."""
 
 
 # --- key expressions -------------------------------------------------------------------------
@@ -114,182 +142,6 @@ class Keys:
         return f"{self.prefix}/**"
 
 
-@dataclass(frozen=True)
-class QoS:
-    """How a key is published. Services map these names onto Zenoh's enums.
-
-    ``congestion``: "block" (never dropped: the publisher waits) or "drop" (the oldest data is
-    dropped under congestion). ``express``: sent at once, not batched.
-    """
-
-    reliable: bool
-    congestion: str
-    priority: str
-    express: bool
-
-
-QOS = {
-    "cmd/effectors": QoS(reliable=True, congestion="drop", priority="interactive_high", express=True),
-    "cmd/contacts": QoS(reliable=True, congestion="block", priority="interactive_high", express=True),
-    "cmd/base_wrench": QoS(reliable=True, congestion="block", priority="interactive_high", express=True),
-    "reference": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
-    "joints/state": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
-    "wrench": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
-    "status": QoS(reliable=True, congestion="drop", priority="data", express=False),
-}
-
-
-def zenoh_config(
-    mode: str = "peer",
-    listen: tuple[str, ...] = ("tcp/127.0.0.1:0",),
-    connect: tuple[str, ...] = (),
-    lease_ms: int = 1000,
-    gossip: bool = True,
-) -> dict:
-    """A loopback-only Zenoh configuration (JSON5-compatible dict).
-
-    Defaults: listen on an ephemeral loopback port, multicast scouting off, gossip on (so
-    peers that connect to one well-known peer mesh with each other: Zenoh peers do not route
-    for one another), and a 1 s lease so that a frozen peer is detected within ~1 s.
-    """
-    return {
-        "mode": mode,
-        "listen": {"endpoints": list(listen)},
-        "connect": {"endpoints": list(connect)},
-        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": gossip}},
-        "transport": {"link": {"tx": {"lease": int(lease_ms)}}},
-    }
-
-
-# --- encoding primitives (zenoh-ext serialization) ----------------------------------------------
-
-_U8 = struct.Struct("<B")
-_U32 = struct.Struct("<I")
-_U64 = struct.Struct("<Q")
-_F64 = struct.Struct("<d")
-_HEADER = struct.Struct("<BBQdQ")
-
-
-class Writer:
-    def __init__(self) -> None:
-        self.buffer = bytearray()
-
-    def varint(self, value: int) -> None:
-        while value >= 0x80:
-            self.buffer.append((value & 0x7F) | 0x80)
-            value >>= 7
-        self.buffer.append(value)
-
-    def u8(self, value: int) -> None:
-        self.buffer += _U8.pack(value)
-
-    def boolean(self, value: bool) -> None:
-        self.buffer.append(1 if value else 0)
-
-    def u32(self, value: int) -> None:
-        self.buffer += _U32.pack(value)
-
-    def u64(self, value: int) -> None:
-        self.buffer += _U64.pack(value)
-
-    def f64(self, value: float) -> None:
-        self.buffer += _F64.pack(value)
-
-    def string(self, value: str) -> None:
-        data = value.encode()
-        self.varint(len(data))
-        self.buffer += data
-
-    def array(self, values) -> None:
-        """A ``list[float64]``: length, then the raw little-endian doubles."""
-        array = np.asarray(values, dtype="<f8").ravel()
-        self.varint(array.shape[0])
-        self.buffer += array.tobytes()
-
-    def strings(self, values: list[str]) -> None:
-        self.varint(len(values))
-        for value in values:
-            self.string(value)
-
-    def bytes(self) -> bytes:
-        return bytes(self.buffer)
-
-
-class Reader:
-    def __init__(self, data: bytes) -> None:
-        self.data = memoryview(data)
-        self.offset = 0
-
-    def _take(self, size: int) -> memoryview:
-        end = self.offset + size
-        if size < 0 or end > len(self.data):
-            raise ProtocolError(f"truncated payload: needed {size} bytes at offset {self.offset}, have {len(self.data) - self.offset}")
-        chunk = self.data[self.offset : end]
-        self.offset = end
-        return chunk
-
-    def varint(self) -> int:
-        value, shift = 0, 0
-        while True:
-            byte = self._take(1)[0]
-            value |= (byte & 0x7F) << shift
-            if byte < 0x80:
-                return value
-            shift += 7
-            if shift > 63:
-                raise ProtocolError("malformed length (varint longer than 64 bits)")
-
-    def u8(self) -> int:
-        return self._take(1)[0]
-
-    def boolean(self) -> bool:
-        value = self._take(1)[0]
-        if value > 1:
-            raise ProtocolError(f"malformed bool {value}")
-        return value == 1
-
-    def u32(self) -> int:
-        return _U32.unpack(self._take(4))[0]
-
-    def u64(self) -> int:
-        return _U64.unpack(self._take(8))[0]
-
-    def f64(self) -> float:
-        return _F64.unpack(self._take(8))[0]
-
-    def string(self, limit: int = 4096) -> str:
-        size = self.varint()
-        if size > limit:
-            raise ProtocolError(f"string of {size} bytes exceeds {limit}")
-        try:
-            return bytes(self._take(size)).decode()
-        except UnicodeDecodeError:
-            raise ProtocolError("string is not UTF-8") from None
-
-    def array(self, limit: int = 4096) -> np.ndarray:
-        """A ``list[float64]`` as a read-only view of the payload (no copy)."""
-        size = self.varint()
-        if size > limit:
-            raise ProtocolError(f"array of {size} values exceeds {limit}")
-        return np.frombuffer(self._take(8 * size), dtype="<f8")
-
-    def strings(self, limit: int = 1024) -> list[str]:
-        size = self.varint()
-        if size > limit:
-            raise ProtocolError(f"list of {size} strings exceeds {limit}")
-        return [self.string() for _ in range(size)]
-
-    def count(self, limit: int) -> int:
-        size = self.varint()
-        if size > limit:
-            raise ProtocolError(f"list of {size} entries exceeds {limit}")
-        return size
-
-    def done(self) -> None:
-        if self.offset != len(self.data):
-            raise ProtocolError(f"{len(self.data) - self.offset} unexpected trailing bytes")
-
-
 # --- messages ---------------------------------------------------------------------------------
 
 
@@ -310,27 +162,30 @@ class PoseMode(IntEnum):
     RELATIVE = 2  # the pose is a tracker pose; its displacement while the clutch is held moves the target
 
 
-class ContactActionCode(IntEnum):
-    ENABLE = 0
-    DISABLE = 1
-    PUSH_ON = 2
-    PUSH_OFF = 3
-
-
-class PhaseCode(IntEnum):
-    DISABLED = 0
-    ENABLING = 1
-    ENABLED = 2
-    DISABLING = 3
-
-
 class ControlAction(IntEnum):
     ACQUIRE = 0
     RELEASE = 1
 
 
+class WrenchFrame(IntEnum):
+    WORLD = 0  # world axes, at the effector frame origin
+    LOCAL = 1  # the effector frame's axes
+
+
+def _version(version: int) -> int:
+    if version != SCHEMA_VERSION:
+        raise ProtocolError(f"schema version {version}, this build speaks {SCHEMA_VERSION}")
+    return version
+
+
+VERSION = Scalar("u8", "B", from_wire=_version)  # the header's first field: this build's or malformed
+
+
+@wire_struct
 @dataclass
 class Header:
+    """Every message's first fields; on the wire in ``SCHEMA`` order (version first, sender last)."""
+
     kind: Kind
     seq: int
     stamp: float
@@ -338,34 +193,38 @@ class Header:
     lease: int = 0  # the control lease token (operator commands), else 0
     version: int = SCHEMA_VERSION
 
-    def write(self, w: Writer) -> None:
-        w.buffer += _HEADER.pack(self.version, int(self.kind), self.seq, self.stamp, self.lease)
-        w.string(self.sender)
+    SCHEMA = Schema(
+        Field("version", VERSION),
+        Field("kind", Code(Kind, "message kind")),
+        Field("seq", U64),
+        Field("stamp", F64, finite=True, error="stamp {value} is not a time"),
+        Field("lease", U64),
+        Field("sender", Str(MAX_NAME)),
+        rules=(Rule(lambda h: h.seq != 0, "seq 0: sequence numbers start at 1"),),
+    )
 
-    @staticmethod
-    def read(r: Reader) -> Header:
-        version, kind, seq, stamp, lease = _HEADER.unpack(r._take(_HEADER.size))
-        if version != SCHEMA_VERSION:
-            raise ProtocolError(f"schema version {version}, this build speaks {SCHEMA_VERSION}")
-        try:
-            kind = Kind(kind)
-        except ValueError:
-            raise ProtocolError(f"unknown message kind {kind}") from None
-        if not math.isfinite(stamp):
-            raise ProtocolError(f"stamp {stamp} is not a time")
-        if seq == 0:
-            raise ProtocolError("seq 0: sequence numbers start at 1")
-        return Header(kind, seq, stamp, r.string(limit=MAX_NAME), lease, version)
+
+def _read_header(r: Reader) -> Header:
+    header = Header.SCHEMA.read(r)
+    Header.SCHEMA.validate(header)
+    return header
+
+
+def wire_message(kind: Kind) -> Callable[[type], type]:
+    """Compile a message's ``SCHEMA`` (its fields after the header) into its ``encode() -> bytes``,
+    ``decode(payload)`` (a staticmethod: the header, checked first, the body, then validation)
+    and ``validate()``."""
+
+    def bind(cls: type) -> type:
+        cls.SCHEMA.bind(cls, kind, (Header.SCHEMA.write, _read_header))
+        return cls
+
+    return bind
 
 
 def peek_header(payload: bytes) -> Header:
     """The header alone (cheap): lets a receiver drop a message before decoding its body."""
-    return Header.read(Reader(payload))
-
-
-def _expect(header: Header, kind: Kind) -> None:
-    if header.kind is not kind:
-        raise ProtocolError(f"expected a {kind.name} message, got {header.kind.name}")
+    return _read_header(Reader(payload))
 
 
 class Sequencer:
@@ -382,6 +241,18 @@ class Sequencer:
         return Header(kind, self.seq, time.time(), self.sender, self.lease)
 
 
+# Bounds beyond which a command is "absurd" (a units error or garbage), not a bold request.
+MAX_POSITION = 100.0  # m from the world origin
+MAX_LINEAR_VELOCITY = 10.0  # m/s
+MAX_ANGULAR_VELOCITY = 20.0  # rad/s
+MAX_FORCE_RATE = 1000.0  # N/s
+MAX_WRENCH = 1e5  # N or Nm per component (the robot's preset sets its own, tighter, bounds)
+QUATERNION_TOLERANCE = 1e-3
+
+_norm = np.linalg.norm
+
+
+@wire_struct
 @dataclass
 class EffectorCommand:
     """One effector's command: a pose target and/or velocity command, in the world frame.
@@ -400,114 +271,63 @@ class EffectorCommand:
     angular_velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     normal_force_rate: float = 0.0
 
+    # Wrong sizes are read (up to 8 values) so that the error can say how many came.
+    SCHEMA = Schema(
+        Field("name", Str(MAX_NAME)),
+        Field("mode", Code(PoseMode, "pose mode")),
+        Field("clutch", BOOL),
+        Field("position", F64s(3, limit=8), finite=True),
+        Field("orientation", F64s(4, limit=8), finite=True),
+        Field("linear_velocity", F64s(3, limit=8), finite=True),
+        Field("angular_velocity", F64s(3, limit=8), finite=True),
+        Field("normal_force_rate", F64, finite=True),
+        label="{name}: ",
+        rules=(
+            Rule(lambda c: c.mode is PoseMode.NONE or _norm(c.position) <= MAX_POSITION,
+                 lambda c: f"{c.name}: position {_norm(c.position):.1f} m from the origin is absurd"),
+            # Every mode: a quaternion that is not one is garbage, whether or not it is used.
+            Rule(lambda c: abs(_norm(c.orientation) - 1.0) <= QUATERNION_TOLERANCE,
+                 lambda c: f"{c.name}: orientation quaternion has norm {_norm(c.orientation):.4f}, not 1"),
+            Rule(lambda c: _norm(c.linear_velocity) <= MAX_LINEAR_VELOCITY,
+                 lambda c: f"{c.name}: linear velocity above {MAX_LINEAR_VELOCITY} m/s"),
+            Rule(lambda c: _norm(c.angular_velocity) <= MAX_ANGULAR_VELOCITY,
+                 lambda c: f"{c.name}: angular velocity above {MAX_ANGULAR_VELOCITY} rad/s"),
+            Rule(lambda c: abs(c.normal_force_rate) <= MAX_FORCE_RATE,
+                 lambda c: f"{c.name}: normal force rate above {MAX_FORCE_RATE} N/s"),
+        ),
+    )
 
-# Bounds beyond which a command is "absurd" (a units error or garbage), not a bold request.
-MAX_POSITION = 100.0  # m from the world origin
-MAX_LINEAR_VELOCITY = 10.0  # m/s
-MAX_ANGULAR_VELOCITY = 20.0  # rad/s
-MAX_FORCE_RATE = 1000.0  # N/s
-MAX_WRENCH = 1e5  # N or Nm per component (the robot's preset sets its own, tighter, bounds)
-QUATERNION_TOLERANCE = 1e-3
 
-
+@wire_message(Kind.EFFECTOR_COMMANDS)
 @dataclass
 class EffectorCommands:
+    """Commands for some effectors; rejected whole (NaN/Inf, wrong sizes, non-unit quaternions,
+    absurd magnitudes, an effector twice)."""
+
     header: Header
     commands: list[EffectorCommand]
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.varint(len(self.commands))
-        for c in self.commands:
-            w.string(c.name)
-            w.u8(int(c.mode))
-            w.boolean(c.clutch)
-            w.array(c.position)
-            w.array(c.orientation)
-            w.array(c.linear_velocity)
-            w.array(c.angular_velocity)
-            w.f64(c.normal_force_rate)
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> EffectorCommands:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.EFFECTOR_COMMANDS)
-        commands = []
-        for _ in range(r.count(64)):
-            name = r.string(256)
-            mode_code = r.u8()
-            try:
-                mode = PoseMode(mode_code)
-            except ValueError:
-                raise ProtocolError(f"{name}: unknown pose mode {mode_code}") from None
-            commands.append(
-                EffectorCommand(name, mode, r.boolean(), r.array(8), r.array(8), r.array(8), r.array(8), r.f64())
-            )
-        r.done()
-        message = EffectorCommands(header, commands)
-        message.validate()
-        return message
-
-    def validate(self) -> None:
-        """Reject NaN/Inf, wrong sizes, non-unit quaternions and absurd magnitudes."""
-        for c in self.commands:
-            sizes = {"position": 3, "orientation": 4, "linear_velocity": 3, "angular_velocity": 3}
-            for key, size in sizes.items():
-                value = getattr(c, key)
-                if value.shape != (size,):
-                    raise ProtocolError(f"{c.name}: {key} must have {size} values, got {value.shape[0]}")
-                if not np.all(np.isfinite(value)):
-                    raise ProtocolError(f"{c.name}: {key} is not finite")
-            if not math.isfinite(c.normal_force_rate):
-                raise ProtocolError(f"{c.name}: normal_force_rate is not finite")
-            if c.mode is not PoseMode.NONE and np.linalg.norm(c.position) > MAX_POSITION:
-                raise ProtocolError(f"{c.name}: position {np.linalg.norm(c.position):.1f} m from the origin is absurd")
-            # Every mode: a quaternion that is not one is garbage, whether or not it is used.
-            norm = float(np.linalg.norm(c.orientation))
-            if abs(norm - 1.0) > QUATERNION_TOLERANCE:
-                raise ProtocolError(f"{c.name}: orientation quaternion has norm {norm:.4f}, not 1")
-            if np.linalg.norm(c.linear_velocity) > MAX_LINEAR_VELOCITY:
-                raise ProtocolError(f"{c.name}: linear velocity above {MAX_LINEAR_VELOCITY} m/s")
-            if np.linalg.norm(c.angular_velocity) > MAX_ANGULAR_VELOCITY:
-                raise ProtocolError(f"{c.name}: angular velocity above {MAX_ANGULAR_VELOCITY} rad/s")
-            if abs(c.normal_force_rate) > MAX_FORCE_RATE:
-                raise ProtocolError(f"{c.name}: normal force rate above {MAX_FORCE_RATE} N/s")
-        names = [c.name for c in self.commands]
-        if len(set(names)) != len(names):
-            raise ProtocolError("an effector appears twice in one command")
+    SCHEMA = Schema(
+        Field("commands", List(EffectorCommand.SCHEMA, 64)),
+        rules=(Rule(lambda m: len({c.name for c in m.commands}) == len(m.commands),
+                    "an effector appears twice in one command"),),
+    )
 
 
+@wire_message(Kind.CONTACT_COMMAND)
 @dataclass
 class ContactCommand:
     header: Header
     effector: str
-    action: ContactActionCode
+    action: ContactAction
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.string(self.effector)
-        w.u8(int(self.action))
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> ContactCommand:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.CONTACT_COMMAND)
-        effector = r.string(256)
-        code = r.u8()
-        r.done()
-        try:
-            action = ContactActionCode(code)
-        except ValueError:
-            raise ProtocolError(f"unknown contact action {code}") from None
-        return ContactCommand(header, effector, action)
+    SCHEMA = Schema(
+        Field("effector", Str(MAX_NAME)),
+        Field("action", Code(ContactAction, "contact action")),
+    )
 
 
+@wire_struct
 @dataclass
 class EffectorReference:
     """An effector in a reference: contact phase, wrench (planes: local [f; τ]; points: world
@@ -516,13 +336,24 @@ class EffectorReference:
     quaternion xyzw; its z axis is the surface normal: for points the frame ``C``)."""
 
     name: str
-    phase: PhaseCode
+    phase: ContactPhase
     wrench: np.ndarray
     target_position: np.ndarray
     target_orientation: np.ndarray
     contact_orientation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
 
+    SCHEMA = Schema(
+        Field("name", Str(MAX_NAME)),
+        Field("phase", Code(ContactPhase, "contact phase")),
+        Field("wrench", F64s(limit=6)),
+        Field("target_position", F64s(limit=3)),
+        Field("target_orientation", F64s(limit=4)),
+        Field("contact_orientation", F64s(limit=4)),
+        label="{name}: ",
+    )
 
+
+@wire_message(Kind.REFERENCE)
 @dataclass
 class Reference:
     """The whole-body reference published every control tick.
@@ -532,6 +363,7 @@ class Reference:
     servos should track). ``command_seq``/``command_stamp`` identify the newest operator command
     applied, for end-to-end latency. ``base_wrench`` (6): the known external wrench on the base
     that the equilibrium holds (world ``[f; τ]``, torque about the base origin; zeros if none).
+    On the wire ``base_wrench`` comes before ``effectors``.
     """
 
     header: Header
@@ -544,59 +376,40 @@ class Reference:
     effectors: list[EffectorReference]
     base_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.u64(self.command_seq)
-        w.f64(self.command_stamp)
-        w.array(self.q)
-        w.array(self.v)
-        w.array(self.tau)
-        w.array(self.joint_positions_ahead)
-        w.array(self.base_wrench)
-        w.varint(len(self.effectors))
-        for e in self.effectors:
-            w.string(e.name)
-            w.u8(int(e.phase))
-            w.array(e.wrench)
-            w.array(e.target_position)
-            w.array(e.target_orientation)
-            w.array(e.contact_orientation)
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> Reference:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.REFERENCE)
-        command_seq, command_stamp = r.u64(), r.f64()
-        q, v, tau, ahead, base_wrench = r.array(), r.array(), r.array(), r.array(), r.array(6)
-        effectors = []
-        for _ in range(r.count(64)):
-            name = r.string(256)
-            code = r.u8()
-            if code > max(PhaseCode):
-                raise ProtocolError(f"{name}: unknown contact phase {code}")
-            effectors.append(EffectorReference(name, PhaseCode(code), r.array(6), r.array(3), r.array(4), r.array(4)))
-        r.done()
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(tau)) and np.all(np.isfinite(ahead))):
-            raise ProtocolError("reference is not finite")
-        if tau.shape != ahead.shape:
-            raise ProtocolError("reference torques and positions differ in size")
-        if base_wrench.shape != (6,) or not np.all(np.isfinite(base_wrench)):
-            raise ProtocolError("reference base wrench must be 6 finite values")
-        return Reference(header, command_seq, command_stamp, q, v, tau, ahead, effectors, base_wrench)
+    SCHEMA = Schema(
+        Field("command_seq", U64),
+        Field("command_stamp", F64),
+        Field("q", F64s(), finite=True, error="reference is not finite"),
+        Field("v", F64s()),
+        Field("tau", F64s(), finite=True, error="reference is not finite"),
+        Field("joint_positions_ahead", F64s(), finite=True, error="reference is not finite"),
+        Field("base_wrench", F64s(6), finite=True, error="reference base wrench must be 6 finite values"),
+        Field("effectors", List(EffectorReference.SCHEMA, 64)),
+        rules=(Rule(lambda m: len(m.tau) == len(m.joint_positions_ahead),
+                    "reference torques and positions differ in size"),),
+    )
 
 
+@wire_struct
 @dataclass
 class EffectorStatus:
     name: str
-    phase: PhaseCode
+    phase: ContactPhase
     normal_force: float
     position: np.ndarray  # current effector pose of the reference (world)
     orientation: np.ndarray  # quaternion xyzw
 
+    SCHEMA = Schema(
+        Field("name", Str()),
+        Field("phase", Code(ContactPhase, "contact phase")),
+        Field("normal_force", F64),
+        Field("position", F64s(limit=3)),
+        Field("orientation", F64s(limit=4)),
+        label="{name}: ",
+    )
 
+
+@wire_message(Kind.STATUS)
 @dataclass
 class Status:
     """The robot service's state, at ~20 Hz.
@@ -624,56 +437,23 @@ class Status:
     rejections: list[tuple[str, int]]
     events: list[str]
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.string(self.state)
-        w.string(self.lease_holder)
-        w.u64(self.ticks)
-        w.u64(self.overruns)
-        for value in (self.period_p99_us, self.step_time_us, self.solve_time_us, self.base_residual, self.max_torque_ratio):
-            w.f64(value)
-        w.varint(len(self.effectors))
-        for e in self.effectors:
-            w.string(e.name)
-            w.u8(int(e.phase))
-            w.f64(e.normal_force)
-            w.array(e.position)
-            w.array(e.orientation)
-        w.varint(len(self.ratios))
-        for name, value in self.ratios:
-            w.string(name)
-            w.f64(value)
-        w.strings(self.active)
-        w.strings(self.faults)
-        w.varint(len(self.rejections))
-        for reason, count in self.rejections:
-            w.string(reason)
-            w.u32(count)
-        w.strings(self.events)
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> Status:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.STATUS)
-        state, holder = r.string(), r.string()
-        ticks, overruns = r.u64(), r.u64()
-        floats = [r.f64() for _ in range(5)]
-        effectors = []
-        for _ in range(r.count(64)):
-            name = r.string()
-            code = r.u8()
-            if code > max(PhaseCode):
-                raise ProtocolError(f"{name}: unknown contact phase {code}")
-            effectors.append(EffectorStatus(name, PhaseCode(code), r.f64(), r.array(3), r.array(4)))
-        ratios = [(r.string(), r.f64()) for _ in range(r.count(256))]
-        active, faults = r.strings(), r.strings()
-        rejections = [(r.string(), r.u32()) for _ in range(r.count(256))]
-        events = r.strings()
-        r.done()
-        return Status(header, state, holder, ticks, overruns, *floats, effectors, ratios, active, faults, rejections, events)
+    SCHEMA = Schema(
+        Field("state", Str()),
+        Field("lease_holder", Str()),
+        Field("ticks", U64),
+        Field("overruns", U64),
+        Field("period_p99_us", F64),
+        Field("step_time_us", F64),
+        Field("solve_time_us", F64),
+        Field("base_residual", F64),
+        Field("max_torque_ratio", F64),
+        Field("effectors", List(EffectorStatus.SCHEMA, 64)),
+        Field("ratios", List(Tuple(Str(), F64), 256)),
+        Field("active", List(Str(), 1024)),
+        Field("faults", List(Str(), 1024)),
+        Field("rejections", List(Tuple(Str(), U32), 256)),
+        Field("events", List(Str(), 1024)),
+    )
 
     def effector(self, name: str) -> EffectorStatus:
         for e in self.effectors:
@@ -682,6 +462,7 @@ class Status:
         raise KeyError(name)
 
 
+@wire_message(Kind.JOINT_STATE)
 @dataclass
 class JointState:
     """Measured joints in the robot's joint order (see ``info``): rad, rad/s, Nm.
@@ -695,38 +476,21 @@ class JointState:
     torques: np.ndarray
     base_pose: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.array(self.positions)
-        w.array(self.velocities)
-        w.array(self.torques)
-        w.array(self.base_pose)
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> JointState:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.JOINT_STATE)
-        message = JointState(header, r.array(), r.array(), r.array(), r.array(7))
-        r.done()
-        n = message.positions.shape[0]
-        if message.velocities.shape[0] not in (0, n) or message.torques.shape[0] not in (0, n):
-            raise ProtocolError("joint state arrays differ in size")
-        if message.base_pose.shape[0] not in (0, 7):
-            raise ProtocolError("base pose must have 7 values or none")
-        for name in ("positions", "velocities", "torques", "base_pose"):
-            if not np.all(np.isfinite(getattr(message, name))):
-                raise ProtocolError(f"joint state {name} is not finite")
-        return message
+    SCHEMA = Schema(
+        Field("positions", F64s(), finite=True),
+        Field("velocities", F64s(), finite=True),
+        Field("torques", F64s(), finite=True),
+        Field("base_pose", F64s(limit=7), finite=True),
+        label="joint state ",
+        rules=(
+            Rule(lambda m: len(m.velocities) in (0, len(m.positions)) and len(m.torques) in (0, len(m.positions)),
+                 "joint state arrays differ in size"),
+            Rule(lambda m: len(m.base_pose) in (0, 7), "base pose must have 7 values or none"),
+        ),
+    )
 
 
-class WrenchFrame(IntEnum):
-    WORLD = 0  # world axes, at the effector frame origin
-    LOCAL = 1  # the effector frame's axes
-
-
+@wire_message(Kind.WRENCH)
 @dataclass
 class Wrench:
     """A measured external wrench ``[fx, fy, fz, τx, τy, τz]`` (N, Nm) at an effector, applied
@@ -736,56 +500,24 @@ class Wrench:
     frame: WrenchFrame
     wrench: np.ndarray
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.u8(int(self.frame))
-        w.array(self.wrench)
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> Wrench:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.WRENCH)
-        code = r.u8()
-        wrench = r.array(6)
-        r.done()
-        try:
-            frame = WrenchFrame(code)
-        except ValueError:
-            raise ProtocolError(f"unknown wrench frame {code}") from None
-        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
-            raise ProtocolError("a wrench is 6 finite values")
-        if np.abs(wrench).max() > MAX_WRENCH:
-            raise ProtocolError(f"a wrench component above {MAX_WRENCH:.0e} N or Nm is absurd")
-        return Wrench(header, frame, wrench)
+    SCHEMA = Schema(
+        Field("frame", Code(WrenchFrame, "wrench frame")),
+        Field("wrench", F64s(6), finite=True, error="a wrench is 6 finite values"),
+        rules=(Rule(lambda m: np.abs(m.wrench).max() <= MAX_WRENCH,
+                    f"a wrench component above {MAX_WRENCH:.0e} N or Nm is absurd"),),
+    )
 
 
+@wire_message(Kind.CONTROL_REQUEST)
 @dataclass
 class ControlRequest:
     header: Header
     action: ControlAction
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.u8(int(self.action))
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> ControlRequest:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.CONTROL_REQUEST)
-        code = r.u8()
-        r.done()
-        try:
-            return ControlRequest(header, ControlAction(code))
-        except ValueError:
-            raise ProtocolError(f"unknown control action {code}") from None
+    SCHEMA = Schema(Field("action", Code(ControlAction, "control action")))
 
 
+@wire_message(Kind.CONTROL_REPLY)
 @dataclass
 class ControlReply:
     """``granted``: the requester holds the lease (acquire) or no longer does (release).
@@ -798,23 +530,12 @@ class ControlReply:
     reason: str
     lease: int = 0
 
-    def encode(self) -> bytes:
-        w = Writer()
-        self.header.write(w)
-        w.boolean(self.granted)
-        w.string(self.holder)
-        w.string(self.reason)
-        w.u64(self.lease)
-        return w.bytes()
-
-    @staticmethod
-    def decode(payload: bytes) -> ControlReply:
-        r = Reader(payload)
-        header = Header.read(r)
-        _expect(header, Kind.CONTROL_REPLY)
-        reply = ControlReply(header, r.boolean(), r.string(), r.string(), r.u64())
-        r.done()
-        return reply
+    SCHEMA = Schema(
+        Field("granted", BOOL),
+        Field("holder", Str()),
+        Field("reason", Str()),
+        Field("lease", U64),
+    )
 
 
 def encode_info(info: dict) -> bytes:

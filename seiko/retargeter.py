@@ -20,14 +20,13 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field, fields
-from enum import Enum
 
 import numpy as np
 import pinocchio as pin
 
 from seiko.admittance import admittance_velocity
 from seiko.constraint_ratios import constraint_ratios
-from seiko.contact import ContactPhase
+from seiko.contact import ContactAction, ContactPhase
 from seiko.contact_switching import ContactSwitching
 from seiko.feasibility import ContactSample
 from seiko.filters import (
@@ -45,13 +44,6 @@ from seiko.static_id import solve_static_id
 from seiko.touchdown import Touchdown, detect
 
 log = logging.getLogger(__name__)
-
-
-class ContactAction(str, Enum):
-    ENABLE = "enable"
-    DISABLE = "disable"
-    PUSH_ON = "push_on"
-    PUSH_OFF = "push_off"
 
 
 @dataclass

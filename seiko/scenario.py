@@ -42,8 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from seiko.contact import ContactAction
 from seiko.environment import Prop, PropError, finite_numbers, parse_props
-from seiko.retargeter import ContactAction
 
 
 class ScenarioError(ValueError):

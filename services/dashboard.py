@@ -48,12 +48,12 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
-from seiko.contact import pyramid_friction
+from seiko.contact import ContactPhase, pyramid_friction
 from seiko.environment import Prop
 from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.offline import RunLog
 from seiko.preset import EffectorSpec, Preset
-from seiko.protocol import EffectorReference, PhaseCode
+from seiko.protocol import EffectorReference
 from seiko.robot import Robot
 from seiko.scenario import PoseEvent, Scenario
 from seiko.seiko_qp import contact_frame
@@ -66,12 +66,6 @@ CONE_HEIGHT = 0.12  # m, drawn height of a friction pyramid
 MOVE_TOLERANCE = 2e-4  # m, and rad-like for rotations: smaller pose changes are not re-logged
 LIVE_WINDOW = 20.0  # s of history the live time series show
 
-PHASE_NAMES = {
-    PhaseCode.DISABLED: "disabled",
-    PhaseCode.ENABLING: "enabling",
-    PhaseCode.ENABLED: "enabled",
-    PhaseCode.DISABLING: "disabling",
-}
 PHASE_COLORS = {
     "disabled": (150, 150, 150), "enabling": (240, 200, 40), "enabled": (60, 180, 75), "disabling": (240, 130, 40),
 }
@@ -511,7 +505,7 @@ class Dashboard:
             self._draw(f"/world/targets/{e.name}/achieved", rr.Transform3D, time, translation=position, mat3x3=rotation)
             self._draw(f"/world/targets/{e.name}/filtered", rr.Transform3D, time,
                        translation=e.target_position, mat3x3=quaternion_matrix(e.target_orientation))
-            if e.phase is not PhaseCode.DISABLED:
+            if e.phase is not ContactPhase.DISABLED:
                 spec = self.preset.effector(e.name)
                 contact_rotation = quaternion_matrix(e.contact_orientation)
                 contacts.append(contact_drawing(spec, e.wrench, position, rotation, contact_rotation))
@@ -581,7 +575,7 @@ class Dashboard:
         normal, friction, cop = [], [], {}
         for e in effectors:
             spec = self.preset.effector(e.name)
-            if e.phase is PhaseCode.DISABLED:
+            if e.phase is ContactPhase.DISABLED:
                 local = np.zeros(3)
             else:
                 local = e.wrench if spec.is_plane else quaternion_matrix(e.contact_orientation).T @ e.wrench
@@ -670,7 +664,7 @@ def record_run(run: RunLog, preset: Preset, scenario: Scenario | None, path: str
         dashboard.scalar("/plots/timing/solve_us", t, arrays["solve_time"][k] * 1e6)
         dashboard.scalar("/plots/timing/step_us", t, arrays["step_time"][k] * 1e6)
         dashboard.posture_scalars(t, arrays["tau"][k])
-        dashboard.phases(t, {e.name: PHASE_NAMES[e.phase] for e in effectors})
+        dashboard.phases(t, {e.name: e.phase.value for e in effectors})
         while pose_events and pose_events[0].t <= t + 1e-9:
             event = pose_events.pop(0)
             if event.effector == "object" and carried:
@@ -689,7 +683,7 @@ def record_run(run: RunLog, preset: Preset, scenario: Scenario | None, path: str
             samples = [
                 ContactSample(preset.effector(e.name), e.wrench, e.target_position, quaternion_matrix(e.target_orientation),
                               quaternion_matrix(e.contact_orientation))
-                for e in effectors if e.phase is not PhaseCode.DISABLED
+                for e in effectors if e.phase is not ContactPhase.DISABLED
             ]
             base_wrench = arrays["base_wrench"][k] if "base_wrench" in arrays else None
             residual = checker.check(q, arrays["tau"][k], samples, base_wrench).base_residual
@@ -722,7 +716,7 @@ def _effectors_at(
                 frames[spec.name] = pin.Quaternion(contact_frame(spec.normal, rotation)).coeffs()
             orientation = frames.get(spec.name, orientation)
         effectors.append(EffectorReference(
-            spec.name, PhaseCode.ENABLED if enabled else PhaseCode.DISABLED, arrays[f"wrench__{spec.name}"][k],
+            spec.name, ContactPhase.ENABLED if enabled else ContactPhase.DISABLED, arrays[f"wrench__{spec.name}"][k],
             target[:3], target[3:], orientation,
         ))
     return effectors

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seiko.protocol import EffectorCommand, PhaseCode, PoseMode
+from seiko.contact import ContactPhase
+from seiko.protocol import EffectorCommand, PoseMode
 from services.operator import OperatorClient
 
 
@@ -168,7 +169,7 @@ def run_gamepad(client: OperatorClient, rate: float, stop: threading.Event, cont
     if status is None:
         return 1
     effectors = [e.name for e in status.effectors]
-    free = [e.name for e in status.effectors if e.phase is PhaseCode.DISABLED]
+    free = [e.name for e in status.effectors if e.phase is ContactPhase.DISABLED]
     mapping = GamepadMapping(client, effectors, free)
     log.info("gamepad %r driving %s (selected: %s)", controller.name, client.keys.prefix, mapping.effector)
     period = 1.0 / rate

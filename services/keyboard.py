@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from seiko.protocol import EffectorCommand, PhaseCode, PoseMode
+from seiko.contact import ContactPhase
+from seiko.protocol import EffectorCommand, PoseMode
 from services.operator import OperatorClient
 
 MOVES = {
@@ -34,7 +35,7 @@ TURNS = {
     ord("j"): (2, 1.0), ord("l"): (2, -1.0), ord("i"): (1, 1.0), ord("k"): (1, -1.0),
     ord("u"): (0, 1.0), ord("o"): (0, -1.0),
 }
-PHASES = {PhaseCode.DISABLED: "free", PhaseCode.ENABLING: "enabling", PhaseCode.ENABLED: "contact", PhaseCode.DISABLING: "disabling"}
+PHASES = {ContactPhase.DISABLED: "free", ContactPhase.ENABLING: "enabling", ContactPhase.ENABLED: "contact", ContactPhase.DISABLING: "disabling"}
 
 
 @dataclass

@@ -54,7 +54,7 @@ from seiko.rate_loop import percentiles
 from seiko.scenario import load_scenario
 from services import session as zsession
 from services import summary as summaries
-from services.dashboard import APP_ID, PHASE_NAMES, Dashboard, blueprint
+from services.dashboard import APP_ID, Dashboard, blueprint
 from services.launch import free_port
 
 log = logging.getLogger("seiko.monitor")
@@ -136,6 +136,9 @@ class Monitor:
         self.raw: dict[str, tuple[float, EffectorCommand]] = {}  # effector -> (stamp, newest command)
         self.last_command_seq = 0
         self.counts = {"references": 0, "statuses": 0, "joint_states": 0, "scene_frames": 0, "malformed": 0}
+        # References the network never delivered (gaps in the robot's sequence numbers): the
+        # reference key drops under congestion by design; ``references_dropped`` is ours.
+        self.references_missed = 0
         self.scene_lags: deque[float] = deque(maxlen=200_000)  # s, newest reference stamp -> scene handed to Rerun
         self.plot_lags: deque[float] = deque(maxlen=200_000)  # s, each reference stamp -> its scalars handed to Rerun
         self.latencies: deque[float] = deque(maxlen=200_000)  # s, operator send -> reference arrival
@@ -255,6 +258,7 @@ class Monitor:
         t = reference.header.stamp
         if self.reference is not None:
             dashboard.scalar("/plots/latency/period_ms", t, (t - self.reference.header.stamp) * 1e3)
+            self.references_missed += max(0, reference.header.seq - self.reference.header.seq - 1)
         if reference.command_seq and reference.command_seq != self.last_command_seq:
             # The first reference carrying a new command: operator send -> reference received.
             latency = arrival - reference.command_stamp
@@ -263,7 +267,7 @@ class Monitor:
             self.last_command_seq = reference.command_seq
         dashboard.posture_scalars(t, reference.tau)
         dashboard.contact_scalars(t, reference.effectors)
-        dashboard.phases(t, {e.name: PHASE_NAMES[e.phase] for e in reference.effectors})
+        dashboard.phases(t, {e.name: e.phase.value for e in reference.effectors})
         self.reference = reference
         self._unplotted.append(t)
         self.counts["references"] += 1
@@ -330,6 +334,7 @@ class Monitor:
         return {
             **self.counts,
             "references_dropped": self.references.dropped,
+            "references_missed": self.references_missed,
             "scene_lag_ms": stats(self.scene_lags),  # p50, p99, max
             "plot_lag_ms": stats(self.plot_lags),
             "end_to_end_latency_ms": stats(self.latencies),

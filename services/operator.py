@@ -24,8 +24,8 @@ from typing import Protocol
 import numpy as np
 import zenoh
 
+from seiko.contact import ContactAction
 from seiko.protocol import (
-    ContactActionCode,
     ContactCommand,
     ControlAction,
     ControlReply,
@@ -46,13 +46,6 @@ from seiko.scenario import BaseWrenchEvent, ContactEvent, PoseEvent, Scenario, W
 from services import session as zsession
 
 log = logging.getLogger("seiko.operator")
-
-ACTION_CODES = {
-    "enable": ContactActionCode.ENABLE,
-    "disable": ContactActionCode.DISABLE,
-    "push_on": ContactActionCode.PUSH_ON,
-    "push_off": ContactActionCode.PUSH_OFF,
-}
 
 
 class OperatorClient:
@@ -174,7 +167,7 @@ class OperatorClient:
         publisher.put(message.encode())
 
     def send_contact(self, effector: str, action: str) -> None:
-        message = ContactCommand(self.sequencer.header(Kind.CONTACT_COMMAND), effector, ACTION_CODES[action])
+        message = ContactCommand(self.sequencer.header(Kind.CONTACT_COMMAND), effector, ContactAction(action))
         self._contact_pub.put(message.encode())
 
     def close(self) -> None:

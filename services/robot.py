@@ -31,11 +31,9 @@ import numpy as np
 import pinocchio as pin
 import zenoh
 
-from seiko.contact import ContactPhase
 from seiko.feasibility import FeasibilityChecker, WorstMargins
 from seiko.preset import Preset, load_preset
 from seiko.protocol import (
-    ContactActionCode,
     ContactCommand,
     ControlAction,
     ControlReply,
@@ -46,7 +44,6 @@ from seiko.protocol import (
     JointState,
     Keys,
     Kind,
-    PhaseCode,
     PoseMode,
     ProtocolError,
     Reference,
@@ -57,7 +54,7 @@ from seiko.protocol import (
     encode_info,
 )
 from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
-from seiko.retargeter import ContactAction, Retargeter
+from seiko.retargeter import Retargeter
 from services import session as zsession
 from services import summary as summaries
 from services.inbox import Inbox, Received
@@ -68,19 +65,6 @@ log = logging.getLogger("seiko.robot")
 
 JOINT_RANGE_SLACK = 0.2  # rad beyond the URDF range a measured joint may be (encoder past a soft stop)
 INBOX_RING = 4096  # messages per operator key between two drains (0.25 ms apart): more is a flood
-
-PHASE_CODES = {
-    ContactPhase.DISABLED: PhaseCode.DISABLED,
-    ContactPhase.ENABLING: PhaseCode.ENABLING,
-    ContactPhase.ENABLED: PhaseCode.ENABLED,
-    ContactPhase.DISABLING: PhaseCode.DISABLING,
-}
-ACTIONS = {
-    ContactActionCode.ENABLE: ContactAction.ENABLE,
-    ContactActionCode.DISABLE: ContactAction.DISABLE,
-    ContactActionCode.PUSH_ON: ContactAction.PUSH_ON,
-    ContactActionCode.PUSH_OFF: ContactAction.PUSH_OFF,
-}
 
 
 @dataclass
@@ -280,9 +264,8 @@ class RobotService:
         while not stop.is_set():
             if self.config.lockstep:
                 # The simulator's next state is the tick (it waits for this reference to step).
-                if not self.inbox.joint_state_arrived.wait(0.1):
+                if not self._wait_for_state(0.1):
                     continue
-                self.inbox.joint_state_arrived.clear()
                 self._tick_start = self.loop.mark()
             else:
                 self._tick_start = self.loop.wait(poll=self.collect)
@@ -300,6 +283,17 @@ class RobotService:
                 except Exception:  # noqa: BLE001
                     log.exception("status publication failed")
         return self.summary()
+
+    def _wait_for_state(self, timeout: float) -> bool:
+        """Lock-step: until the simulator's next state arrives (False after ``timeout`` s),
+        sorting what arrives meanwhile, so that commands do not pile up in Zenoh's buffers."""
+        deadline = time.perf_counter() + timeout
+        while not self.inbox.joint_state_arrived.wait(0.0005):
+            self.collect()
+            if time.perf_counter() > deadline:
+                return False
+        self.inbox.joint_state_arrived.clear()
+        return True
 
     def tick(self, dt: float) -> None:
         now = time.perf_counter()
@@ -387,7 +381,7 @@ class RobotService:
             effectors.append(
                 EffectorReference(
                     name,
-                    PHASE_CODES[ref.phases[name]],
+                    ref.phases[name],
                     ref.wrenches[name],
                     ref.targets[name][0],
                     pin.Quaternion(ref.targets[name][1]).coeffs(),
@@ -459,7 +453,7 @@ class RobotService:
             if command.effector not in self.effector_names:
                 self.reject(f"cmd/contacts: unknown effector {command.effector[:64]!r}")
                 continue
-            action = ACTIONS[command.action]
+            action = command.action
             reason = self.retargeter.request_contact(command.effector, action)
             if reason:
                 self.reject(f"{action.value} {command.effector}: {reason}")
@@ -573,7 +567,7 @@ class RobotService:
             effector = retargeter.seiko.effectors[name]
             effectors.append(
                 EffectorStatus(
-                    name, PHASE_CODES[retargeter.phase(name)],
+                    name, retargeter.phase(name),
                     effector.normal_force if effector.enabled else 0.0,
                     position, pin.Quaternion(rotation).coeffs(),
                 )

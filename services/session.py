@@ -1,10 +1,13 @@
-"""Opening Zenoh sessions the same way in every process, and publishing with the protocol's QoS.
+"""Opening Zenoh sessions the same way in every process, and publishing with each key's QoS.
 
 Defaults are loopback-only: every process listens on ``tcp/127.0.0.1`` (the robot service on
 the well-known port, the others on an ephemeral one), multicast scouting is off, gossip is on so
 that processes which connect to the robot also mesh with each other, and the lease is 1 s. A
 standard Zenoh JSON5 file (``--zenoh-config``) replaces these defaults entirely; ``--connect``
 and ``--listen`` then still override its endpoints, so the same binaries run across machines.
+
+These are transport settings, beside the session code: the wire protocol itself (keys, messages)
+is ``seiko.protocol``, which knows nothing of Zenoh. ``docs/protocol.md`` documents both.
 """
 
 from __future__ import annotations
@@ -12,14 +15,39 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+from dataclasses import dataclass
 
 import zenoh
 
-from seiko.protocol import DEFAULT_ROBOT_PORT, QOS, zenoh_config
-
 log = logging.getLogger(__name__)
 
+DEFAULT_ROBOT_PORT = 7447
 ROBOT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_ROBOT_PORT}"
+
+
+@dataclass(frozen=True)
+class QoS:
+    """How a key is published; ``declare_publisher`` maps these names onto Zenoh's enums.
+
+    ``congestion``: "block" (never dropped: the publisher waits) or "drop" (the oldest data is
+    dropped under congestion). ``express``: sent at once, not batched.
+    """
+
+    reliable: bool
+    congestion: str
+    priority: str
+    express: bool
+
+
+QOS = {
+    "cmd/effectors": QoS(reliable=True, congestion="drop", priority="interactive_high", express=True),
+    "cmd/contacts": QoS(reliable=True, congestion="block", priority="interactive_high", express=True),
+    "cmd/base_wrench": QoS(reliable=True, congestion="block", priority="interactive_high", express=True),
+    "reference": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
+    "joints/state": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
+    "wrench": QoS(reliable=True, congestion="drop", priority="real_time", express=True),
+    "status": QoS(reliable=True, congestion="drop", priority="data", express=False),
+}
 
 _PRIORITY = {
     "real_time": zenoh.Priority.REAL_TIME,
@@ -27,6 +55,28 @@ _PRIORITY = {
     "data": zenoh.Priority.DATA,
 }
 _CONGESTION = {"block": zenoh.CongestionControl.BLOCK, "drop": zenoh.CongestionControl.DROP}
+
+
+def zenoh_config(
+    mode: str = "peer",
+    listen: tuple[str, ...] = ("tcp/127.0.0.1:0",),
+    connect: tuple[str, ...] = (),
+    lease_ms: int = 1000,
+    gossip: bool = True,
+) -> dict:
+    """A loopback-only Zenoh configuration (JSON5-compatible dict).
+
+    Defaults: listen on an ephemeral loopback port, multicast scouting off, gossip on (so
+    peers that connect to one well-known peer mesh with each other: Zenoh peers do not route
+    for one another), and a 1 s lease so that a frozen peer is detected within ~1 s.
+    """
+    return {
+        "mode": mode,
+        "listen": {"endpoints": list(listen)},
+        "connect": {"endpoints": list(connect)},
+        "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": gossip}},
+        "transport": {"link": {"tx": {"lease": int(lease_ms)}}},
+    }
 
 
 def add_arguments(parser: argparse.ArgumentParser, robot_side: bool = False) -> None:

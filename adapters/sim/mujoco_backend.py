@@ -33,9 +33,10 @@ import numpy as np
 from adapters.adapter import Measurement
 from adapters.sim.balance import BalanceLimits, BalanceMonitor
 from adapters.sim.mjcf import SimModel, SimOptions, build_model
+from seiko.contact import ContactPhase
 from seiko.environment import Prop
 from seiko.preset import Preset
-from seiko.protocol import PhaseCode, Reference
+from seiko.protocol import Reference
 from seiko.retargeter import Retargeter
 
 MAX_CATCH_UP = 10  # ticks a late real-time step may simulate at once
@@ -107,7 +108,7 @@ class MujocoBackend:
         if self.nv_base and reference.q.shape[0] == self.nj + 7:
             self._reference_base = reference.q[:7].copy()
         if reference.effectors:
-            self._contacts = {e.name for e in reference.effectors if e.phase is not PhaseCode.DISABLED}
+            self._contacts = {e.name for e in reference.effectors if e.phase is not ContactPhase.DISABLED}
         self._write_controls()
 
     def hold(self) -> None:

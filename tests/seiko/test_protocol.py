@@ -1,6 +1,8 @@
-"""The wire protocol: round trips, byte compatibility with zenoh-ext, hostile input."""
+"""The wire protocol: round trips, byte compatibility with zenoh-ext, hostile input, the docs."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,9 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from zenoh.ext import UInt8, UInt64, z_deserialize, z_serialize
 
+from seiko import protocol
+from seiko.contact import ContactAction, ContactPhase
 from seiko.protocol import (
     SCHEMA_VERSION,
-    ContactActionCode,
     ContactCommand,
     ControlAction,
     ControlReply,
@@ -24,10 +27,10 @@ from seiko.protocol import (
     JointState,
     Keys,
     Kind,
-    PhaseCode,
     PoseMode,
     ProtocolError,
     Reference,
+    Schema,
     Sequencer,
     Status,
     Wrench,
@@ -46,8 +49,8 @@ def reference() -> Reference:
     return Reference(
         header(Kind.REFERENCE), 7, 1765500000.0, np.arange(35.0), np.zeros(34), np.ones(28), np.full(28, 0.5),
         [
-            EffectorReference("left_foot", PhaseCode.ENABLED, np.arange(6.0), np.zeros(3), np.array([0, 0, 0, 1.0])),
-            EffectorReference("left_hand", PhaseCode.DISABLED, np.zeros(3), np.ones(3), np.array([0, 0, 0, 1.0])),
+            EffectorReference("left_foot", ContactPhase.ENABLED, np.arange(6.0), np.zeros(3), np.array([0, 0, 0, 1.0])),
+            EffectorReference("left_hand", ContactPhase.DISABLED, np.zeros(3), np.ones(3), np.array([0, 0, 0, 1.0])),
         ],
     )
 
@@ -58,14 +61,14 @@ MESSAGES = [
         EffectorCommand("right_hand", PoseMode.RELATIVE, True, np.zeros(3), np.array([0, 0, 0, 1.0]),
                         np.array([0.0, 0.1, 0.0]), np.zeros(3), 5.0),
     ]),
-    ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactActionCode.DISABLE),
+    ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactAction.DISABLE),
     reference(),
     JointState(header(Kind.JOINT_STATE), np.arange(28.0), np.zeros(28), np.ones(28), np.arange(7.0)),
     Wrench(header(Kind.WRENCH), WrenchFrame.WORLD, np.arange(6.0)),
     ControlRequest(header(Kind.CONTROL_REQUEST), ControlAction.ACQUIRE),
     ControlReply(header(Kind.CONTROL_REPLY), True, "alice", "granted"),
     Status(header(Kind.STATUS), "running", "alice", 1000, 2, 120.0, 400.0, 100.0, 1e-9, 0.8,
-           [EffectorStatus("left_foot", PhaseCode.ENABLED, 440.0, np.zeros(3), np.array([0, 0, 0, 1.0]))],
+           [EffectorStatus("left_foot", ContactPhase.ENABLED, 440.0, np.zeros(3), np.array([0, 0, 0, 1.0]))],
            [("tau_arm_left_2_joint", 1.0)], ["torque/arm_left_2_joint"], [], [("stale", 3)], ["lease granted"]),
 ]
 
@@ -89,7 +92,7 @@ def test_every_message_round_trips(message):
 
 def test_the_encoding_is_zenoh_ext_serialization():
     """A Rust/C++/Python zenoh-ext client reads our bytes, and we read theirs."""
-    ours = ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactActionCode.DISABLE).encode()
+    ours = ContactCommand(header(Kind.CONTACT_COMMAND), "right_foot", ContactAction.DISABLE).encode()
     theirs = z_serialize(
         (UInt8(SCHEMA_VERSION), UInt8(2), UInt64(42), 1765500000.25, UInt64(0), "alice", "right_foot", UInt8(1))
     ).to_bytes()
@@ -136,7 +139,7 @@ def test_validation_rejects_what_must_never_be_applied():
 
 @pytest.mark.parametrize("stamp", [float("nan"), float("inf"), float("-inf")])
 def test_a_header_whose_stamp_is_not_a_time_is_malformed(stamp):
-    payload = ContactCommand(Header(Kind.CONTACT_COMMAND, 3, stamp, "eve"), "left_hand", ContactActionCode.ENABLE).encode()
+    payload = ContactCommand(Header(Kind.CONTACT_COMMAND, 3, stamp, "eve"), "left_hand", ContactAction.ENABLE).encode()
     with pytest.raises(ProtocolError, match="not a time"):
         ContactCommand.decode(payload)
     with pytest.raises(ProtocolError, match="not a time"):
@@ -145,10 +148,10 @@ def test_a_header_whose_stamp_is_not_a_time_is_malformed(stamp):
 
 def test_seq_starts_at_one_and_the_lease_token_travels_in_the_header():
     with pytest.raises(ProtocolError, match="seq 0"):
-        peek_header(ContactCommand(Header(Kind.CONTACT_COMMAND, 0, 1.0, "eve"), "x", ContactActionCode.ENABLE).encode())
+        peek_header(ContactCommand(Header(Kind.CONTACT_COMMAND, 0, 1.0, "eve"), "x", ContactAction.ENABLE).encode())
     sequencer = Sequencer("alice")
     sequencer.lease = 2**63 - 1
-    assert peek_header(ContactCommand(sequencer.header(Kind.CONTACT_COMMAND), "x", ContactActionCode.ENABLE).encode()).lease == 2**63 - 1
+    assert peek_header(ContactCommand(sequencer.header(Kind.CONTACT_COMMAND), "x", ContactAction.ENABLE).encode()).lease == 2**63 - 1
     reply = ControlReply.decode(ControlReply(header(Kind.CONTROL_REPLY), True, "alice", "granted", 12345).encode())
     assert reply.lease == 12345
 
@@ -188,3 +191,47 @@ def test_keys_and_info():
     assert decode_info(encode_info({"preset": "talos"}))["preset"] == "talos"
     with pytest.raises(ProtocolError):
         decode_info(b"{not json")
+
+
+DOCS = Path(__file__).parents[2] / "docs" / "protocol.md"
+
+
+def documented_fields(text: str) -> dict[str, list[tuple[str, str]]]:
+    """Each ``| field | type | meaning |`` table of the docs, by the first word of the heading
+    above it: its (field, type) rows, backticks dropped."""
+    tables: dict[str, list[tuple[str, str]]] = {}
+    heading, rows = "", None
+    for line in text.splitlines():
+        if line.startswith("#"):
+            heading = line.lstrip("#").split()[0]
+        elif line.replace(" ", "") == "|field|type|meaning|":
+            rows = tables.setdefault(heading, [])
+        elif rows is not None and line.startswith("|"):
+            cells = [cell.strip().strip("`") for cell in line.strip("|").split("|")]
+            if set(cells[0]) != {"-"}:
+                rows.append((cells[0], cells[1]))
+        else:
+            rows = None
+    return tables
+
+
+def test_the_docs_tables_are_the_schemas():
+    """docs/protocol.md has one table per message and nested struct: the schema's fields and
+    types, in wire order."""
+    schemas = {name: value.SCHEMA for name, value in vars(protocol).items()
+               if isinstance(value, type) and isinstance(getattr(value, "SCHEMA", None), Schema)}
+    documented = documented_fields(DOCS.read_text())
+    assert set(documented) == set(schemas)
+    for name, schema in schemas.items():
+        assert documented[name] == [(f.name, f.wire.doc) for f in schema.fields], name
+
+
+def test_nested_errors_name_their_effector_and_enum_codes_stay_the_wire_codes():
+    payload = bytearray(MESSAGES[0].encode())
+    payload[payload.index(b"right_hand") + len("right_hand")] = 7  # its pose mode
+    with pytest.raises(ProtocolError, match="right_hand: unknown pose mode 7"):
+        EffectorCommands.decode(bytes(payload))
+    assert [p.code for p in ContactPhase] == [0, 1, 2, 3] and ContactPhase("enabled").code == 2
+    assert [a.code for a in ContactAction] == [0, 1, 2, 3] and ContactAction("push_off").value == "push_off"
+    decoded = Reference.decode(reference().encode())
+    assert [e.phase for e in decoded.effectors] == [ContactPhase.ENABLED, ContactPhase.DISABLED]

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from seiko.contact import ContactAction
 from seiko.offline import run_scenario
-from seiko.retargeter import ContactAction
 from seiko.preset import load_preset
 from seiko.scenario import (
     ContactEvent,

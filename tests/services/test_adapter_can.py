@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from harness import free_port
 
+from seiko.contact import ContactPhase
 from seiko.protocol import EffectorCommand, JointState, PoseMode, Reference
 
 pytestmark = pytest.mark.integration
@@ -64,7 +65,7 @@ def _run(stack, tmp_path, gateway) -> None:
         """Stream the lift once the foot is released; done when the reference has it 4.5 cm up."""
         nonlocal foot
         status = client.latest_status()
-        if foot is None and status and status.effector("lf_foot").phase == 0:
+        if foot is None and status and status.effector("lf_foot").phase is ContactPhase.DISABLED:
             foot = status.effector("lf_foot")
         commands = []
         if foot is not None:

@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
@@ -63,11 +62,14 @@ def test_the_monitor_records_a_live_robot(stack):
             monitor.wait()
 
     summary = json.loads(summary_path.read_text())
-    print(f"\nmonitor: {summary['references']} references over {ticks} robot ticks, "
+    print(f"\nmonitor: {summary['references']} references ({summary['references_missed']} missed) over {ticks} robot ticks, "
           f"scene lag p50 {summary['scene_lag_ms'][0]:.0f} ms, plots {summary['plot_lag_ms'][0]:.0f} ms")
-    # It took in what the robot published while it watched (up to the last few in flight when
-    # it was stopped), and dropped none: it keeps up with the robot, however fast that runs.
-    assert summary["references"] >= 0.98 * ticks and summary["references_dropped"] == 0
+    # It took in what the robot published while it watched and dropped none itself: it keeps up
+    # with the robot, however fast that runs. (The network may drop a few references under load:
+    # that key drops rather than blocks the robot; the monitor counts the gaps.)
+    received = summary["references"] + summary["references_missed"]
+    assert summary["references_dropped"] == 0 and received >= 0.98 * ticks
+    assert summary["references_missed"] <= 0.2 * ticks
     recording = read_recording(rrd)
     robot = TALOS.robot(with_visuals=True)
     assert recording.blueprints == 1 and not Path(f"{rrd}.optimizing").exists()

@@ -23,9 +23,9 @@ from harness import Stack
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from seiko.contact import ContactAction, ContactPhase
 from seiko.preset import load_preset
 from seiko.protocol import (
-    ContactActionCode,
     ContactCommand,
     ControlAction,
     ControlReply,
@@ -39,10 +39,10 @@ from seiko.protocol import (
     Reference,
     Wrench,
     WrenchFrame,
-    zenoh_config,
 )
 from services.operator import OperatorClient
 from services.robot import RobotConfig, RobotService
+from services.session import zenoh_config
 
 pytestmark = pytest.mark.integration
 TALOS = load_preset("talos")
@@ -157,10 +157,10 @@ def test_the_holders_name_without_its_token_commands_nothing(stack):
     release = ControlRequest(raw_header(Kind.CONTROL_REQUEST, "alice", 7), ControlAction.RELEASE)
     replies = [ControlReply.decode(r.ok.payload.to_bytes()) for r in session.get(keys.control, payload=release.encode(), timeout=2.0) if r.ok]
     assert replies and not replies[0].granted and replies[0].holder == "alice"
-    guessed = ContactCommand(raw_header(Kind.CONTACT_COMMAND, "alice", 2**64 - 1, lease=12345), "right_foot", ContactActionCode.DISABLE)
+    guessed = ContactCommand(raw_header(Kind.CONTACT_COMMAND, "alice", 2**64 - 1, lease=12345), "right_foot", ContactAction.DISABLE)
     session.put(keys.cmd_contacts, guessed.encode())
     assert rejected(alice, "cmd/contacts from alice: wrong lease token")
-    assert alice.latest_status().effector("right_foot").phase != 3  # not disabling
+    assert alice.latest_status().effector("right_foot").phase is not ContactPhase.DISABLING
     alice.holding_lease = False  # so that moves_the_hand asks again: the same token comes back
     assert moves_the_hand(stack, alice)
 
@@ -217,7 +217,7 @@ def test_a_flood_from_another_client_neither_slows_the_loop_nor_delays_the_holde
         while time.monotonic() - t0 < seconds and (flood is None or flood.poll() is None):
             alice.send_effectors(command)
             time.sleep(0.01)
-        elapsed, last = time.monotonic() - t0, alice.sequencer.seq
+        last = alice.sequencer.seq
         Stack.wait_until(lambda: alice.latest_status().ticks > ticks0 + 1, 5.0)
         rate = (alice.latest_status().ticks - ticks0) / (time.monotonic() - t0)
         return rate, [returned[seq] for seq in range(first, last + 1) if seq in returned]
@@ -254,7 +254,7 @@ def test_every_rejection_is_counted_under_its_reason(stack):
     session = stack.session()
     for i in range(300):
         header = raw_header(Kind.CONTACT_COMMAND, f"stranger-{i % 150}", i + 1)
-        session.put(stack.keys.cmd_contacts, ContactCommand(header, "left_hand", ContactActionCode.ENABLE).encode())
+        session.put(stack.keys.cmd_contacts, ContactCommand(header, "left_hand", ContactAction.ENABLE).encode())
     counted: dict[str, int] = {}
 
     def all_counted() -> bool:
@@ -326,7 +326,7 @@ def attack(stack: Stack, session, kind: str, target, value) -> None:
     elif kind == "stamp":
         header = raw_header(Kind.EFFECTOR_COMMANDS if target == "cmd/effectors" else Kind.CONTACT_COMMAND, "alice", 2, stamp=value)
         message = (EffectorCommands(header, [hand_command([0.4, 0.3, 1.0], quaternion)]) if target == "cmd/effectors"
-                   else ContactCommand(header, "right_foot", ContactActionCode.DISABLE))
+                   else ContactCommand(header, "right_foot", ContactAction.DISABLE))
         put(f"{keys.prefix}/{target}", message.encode())
     elif kind == "forge":
         if target == "release":
@@ -337,7 +337,7 @@ def attack(stack: Stack, session, kind: str, target, value) -> None:
                                                      [hand_command([0.0, 0.0, 2.0], quaternion)]).encode())
         else:
             put(keys.cmd_contacts, ContactCommand(raw_header(Kind.CONTACT_COMMAND, "alice", value or 1, lease=value),
-                                                  "left_foot", ContactActionCode.DISABLE).encode())
+                                                  "left_foot", ContactAction.DISABLE).encode())
     elif kind == "ghost":
         request = ControlRequest(raw_header(Kind.CONTROL_REQUEST, target), ControlAction.ACQUIRE)
         list(session.get(keys.control, payload=request.encode(), timeout=1.0))

@@ -9,9 +9,9 @@ import time
 import numpy as np
 import pytest
 
+from seiko.contact import ContactAction, ContactPhase
 from seiko.preset import load_preset
 from seiko.protocol import (
-    ContactActionCode,
     ContactCommand,
     EffectorCommand,
     EffectorCommands,
@@ -113,7 +113,7 @@ def test_malformed_stale_and_out_of_order_commands_are_rejected_and_the_rate_is_
         "absurd": lambda: send([hand_command([1e4, 0.0, 0.0], pose.orientation)]),
         "unknown": lambda: send([EffectorCommand("tail", PoseMode.ABSOLUTE, False, pose.position, pose.orientation)]),
         "stale": lambda: send([hand_command(pose.position, pose.orientation)], stamp=time.time() - 5.0),
-        "wrong kind": lambda: session.put(key, ContactCommand(client.sequencer.header(Kind.CONTACT_COMMAND), "left_hand", ContactActionCode.ENABLE).encode()),
+        "wrong kind": lambda: session.put(key, ContactCommand(client.sequencer.header(Kind.CONTACT_COMMAND), "left_hand", ContactAction.ENABLE).encode()),
     }
     expected = {
         "garbage": "malformed cmd/effectors", "truncated": "invalid cmd/effectors: truncated",
@@ -226,7 +226,7 @@ def test_a_pose_command_for_a_contact_is_rejected_and_never_moves_it_after_relea
 
     def released() -> bool:
         client.send_effectors([])  # the operator is alive, commanding nothing
-        return client.latest_status().effector("rf_foot").phase == 0
+        return client.latest_status().effector("rf_foot").phase is ContactPhase.DISABLED
 
     assert stack.wait_until(released, timeout=30.0, period=0.01)
     ticks = client.latest_status().ticks

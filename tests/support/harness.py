@@ -21,11 +21,13 @@ import pinocchio as pin
 import pytest
 import zenoh
 
+from seiko.contact import ContactPhase
 from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.preset import Preset
-from seiko.protocol import Keys, PhaseCode, Reference, Status, zenoh_config
+from seiko.protocol import Keys, Reference, Status
 from services.launch import free_port
 from services.operator import OperatorClient
+from services.session import zenoh_config
 
 
 def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
@@ -189,7 +191,7 @@ def contact_samples(preset: Preset, reference: Reference) -> list[ContactSample]
             rotation=pin.Quaternion(effector.contact_orientation).toRotationMatrix(),
         )
         for effector in reference.effectors
-        if effector.phase is not PhaseCode.DISABLED
+        if effector.phase is not ContactPhase.DISABLED
     ]
 
 

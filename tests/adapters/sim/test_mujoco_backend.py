@@ -8,14 +8,15 @@ import pytest
 
 from adapters.sim.mjcf import SimOptions
 from adapters.sim.mujoco_backend import MujocoBackend, standing_backend
+from seiko.contact import ContactPhase
 from seiko.environment import Prop
-from seiko.protocol import EffectorReference, Header, Kind, PhaseCode, Reference
+from seiko.protocol import EffectorReference, Header, Kind, Reference
 
 DT = 0.002  # s, one adapter tick (4 physics steps)
 G = 9.81
 
 
-def reference(backend: MujocoBackend, q: np.ndarray, tau: np.ndarray, phases: dict[str, PhaseCode]) -> Reference:
+def reference(backend: MujocoBackend, q: np.ndarray, tau: np.ndarray, phases: dict[str, ContactPhase]) -> Reference:
     nv = backend.model.nv
     effectors = [
         EffectorReference(name, phase, np.zeros(6), np.zeros(3), np.array([0.0, 0, 0, 1]))
@@ -117,7 +118,7 @@ def test_commands_are_tracked_and_hold_keeps_the_last(standing, talos):
     target = start.positions.copy()
     target[arm] -= 0.3
     q_reference = np.concatenate((start.base_pose[:3], start.base_pose[3:], target))
-    phases = {"left_foot": PhaseCode.ENABLED, "right_foot": PhaseCode.ENABLED}
+    phases = {"left_foot": ContactPhase.ENABLED, "right_foot": ContactPhase.ENABLED}
     tau = talos.seiko.tau.copy()  # the static torques of the standing posture
     for k in range(1, 501):  # ramp over 1 s
         positions = start.positions + (target - start.positions) * k / 500
@@ -134,7 +135,7 @@ def test_contacts_follow_the_reference_phases(standing, talos):
     assert standing.contacts == {"left_foot", "right_foot"}  # the preset's defaults, before any reference
     start = standing.measure()
     q = np.concatenate((start.base_pose, start.positions))
-    phases = {"left_foot": PhaseCode.ENABLED, "right_foot": PhaseCode.DISABLED, "left_hand": PhaseCode.ENABLING}
+    phases = {"left_foot": ContactPhase.ENABLED, "right_foot": ContactPhase.DISABLED, "left_hand": ContactPhase.ENABLING}
     standing.command(start.positions, talos.seiko.tau, reference(standing, q, talos.seiko.tau, phases))
     assert standing.contacts == {"left_foot", "left_hand"}
 

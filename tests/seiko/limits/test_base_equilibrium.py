@@ -6,7 +6,7 @@ from seiko.limits import BaseEquilibrium
 
 
 def test_rows_are_the_base_rows_of_the_equilibrium(moving):
-    seiko, lin = moving.seiko, moving.seiko.linearization
+    lin = moving.seiko.linearization
     limit = BaseEquilibrium()
     assert limit.rows(lin.variables) == 6
     A, b = np.zeros((6, lin.variables.n)), np.zeros(6)
