@@ -3,7 +3,7 @@
 
 KEY (default: the robot's ``cmd/effectors``) lets a test send the very same flood where nobody
 listens, to measure what the flood costs the machine apart from what it costs the robot.
-Prints how many commands it sent.
+Sends RATE x SECONDS commands, at RATE at most; prints how many it sent.
 """
 
 import json
@@ -24,9 +24,13 @@ publisher = session.declare_publisher(key, express=True)
 sequencer = Sequencer(name)
 command = [EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, position, orientation)]
 time.sleep(0.5)
+# RATE * SECONDS commands, at RATE or as fast as this machine sends them: the flood is the same
+# size on a busy machine, only longer.
+count = int(rate * seconds)
 sent, start = 0, time.perf_counter()
-while (elapsed := time.perf_counter() - start) < seconds:
-    while sent < elapsed * rate:
+while sent < count:
+    elapsed = time.perf_counter() - start
+    while sent < min(elapsed * rate, count):
         publisher.put(EffectorCommands(sequencer.header(Kind.EFFECTOR_COMMANDS), command).encode())
         sent += 1
     time.sleep(0.0005)

@@ -237,7 +237,7 @@ def test_a_flood_from_another_client_neither_slows_the_loop_nor_delays_the_holde
     p99_before, p99_during = np.percentile(before, 99), np.percentile(during, 99)
     print(f"\nloop {base_rate:.0f} Hz with the flood elsewhere, {flood_rate:.0f} Hz with it on cmd/effectors ({sent} "
           f"commands); the holder's round trip p99 {p99_before * 1e3:.1f} ms, then {p99_during * 1e3:.1f} ms")
-    assert sent >= 19000 and len(during) >= 50
+    assert sent == 20000 and len(during) >= 50
     assert flood_rate >= 0.9 * base_rate
     assert p99_during < p99_before + 0.010
     assert rejected(alice, "cmd/effectors from mallory: not the lease holder (alice)")

@@ -35,7 +35,9 @@ def physics_run(tmp_path: Path, scenario: Path, *robot_args: str, lockstep: bool
 
 def assert_stays_up(balance: dict, robot: dict, scenario: Path, slip: float) -> None:
     assert robot["faults"] == 0 and robot["infeasible"] == 0
-    assert balance["sim_time"] > load_scenario(scenario).duration  # the whole script ran
+    script = load_scenario(scenario)
+    # The whole script ran, on the robot's clock (its ticks), which the operator plays it on.
+    assert robot["ticks"] * script.dt > script.duration
     assert not balance["fell"] and balance["base_height_error_max"] < 0.05
     worst = max(balance["slip_max"].items(), key=lambda item: item[1])
     assert worst[1] < slip, f"{worst[0]} slipped {worst[1] * 1e3:.1f} mm"
