@@ -199,6 +199,10 @@ class EffectorState:
         self.wrench_weight = self.spec.weight_wrench * self.normalization
         self.normal_force_max = self.spec.normal_force[1]
         self._matrix = stability_matrix(self.spec)
+        spec = self.spec
+        rates = [spec.force_rate] * 3 + [spec.torque_rate] * 3 if spec.is_plane else [spec.force_rate] * 3
+        self._rate_limits = np.array(rates)
+        self._rate_limits.flags.writeable = False
 
     @property
     def name(self) -> str:
@@ -232,10 +236,8 @@ class EffectorState:
         return stability_bounds(self._matrix.shape[0], self.normal_force_min, self.normal_force_max)
 
     def rate_limits(self) -> np.ndarray:
-        """Per-component bound on the wrench rate (N/s, Nm/s)."""
-        if self.is_plane:
-            return np.array([self.spec.force_rate] * 3 + [self.spec.torque_rate] * 3)
-        return np.full(3, self.spec.force_rate)
+        """Per-component bound on the wrench rate (N/s, Nm/s; read-only)."""
+        return self._rate_limits
 
     def support_pose(self) -> tuple[EffectorSpec, np.ndarray, np.ndarray]:
         """``(spec, position, rotation)`` of the contact as made, for ``seiko.support``: a

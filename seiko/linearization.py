@@ -51,10 +51,11 @@ class Variables:
         return slice(self.nb, self.nv)
 
     def of_contact(self, name: str) -> slice:
-        for contact, columns in zip(self.contacts, self.slices):
-            if contact.name == name:
-                return columns
-        raise KeyError(name)
+        return self._columns[name]
+
+    def __post_init__(self) -> None:
+        # A frozen dataclass: the per-name lookup is built once, beside the fields.
+        object.__setattr__(self, "_columns", {c.name: columns for c, columns in zip(self.contacts, self.slices)})
 
 
 @dataclass
@@ -109,7 +110,7 @@ def linearize(
     contacts = variables.contacts
     fext.set_contacts(data, list(contacts))
     world_wrenches = []
-    if variables.nb and base_wrench is not None and np.any(base_wrench):
+    if variables.nb and base_wrench is not None and base_wrench.any():
         fext.add_world_at_joint(1, data.oMi[1].rotation, base_wrench)
         world_wrenches.append((pin.getJointJacobian(model, data, 1, LWA), base_wrench))
     r0 = pin.computeStaticTorque(model, data, q, fext.fext).copy()

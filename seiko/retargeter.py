@@ -45,6 +45,14 @@ from seiko.touchdown import Touchdown, detect
 
 log = logging.getLogger(__name__)
 
+# "No velocity command" and "no offset": read-only, shared, so that the 2 ms loop allocates none.
+_ZERO = np.zeros(3)
+_ZERO.flags.writeable = False
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
+_STILL = (_ZERO, _ZERO)
+_NO_OFFSET = (_ZERO, _IDENTITY)
+
 
 @dataclass
 class PoseCommand:
@@ -135,11 +143,11 @@ class Retargeter:
         self.switching = ContactSwitching(self.seiko, force_params)
         self.filters = {name: FilterPoseCommand(self.pose_filter_params) for name in self.seiko.effectors}
         self.commands: dict[str, PoseCommand | None] = {name: None for name in self.seiko.effectors}
-        self.velocity_commands = {name: (np.zeros(3), np.zeros(3)) for name in self.seiko.effectors}
+        self.velocity_commands = {name: _STILL for name in self.seiko.effectors}
         self.external_wrenches = {name: np.zeros(6) for name in self.seiko.effectors}
         # Absolute commands carry no velocity: what pushes (admittance) and streamed velocities
         # add to them is kept as an offset, bounded like the filter's anchor (see update).
-        self.offsets = {name: (np.zeros(3), np.eye(3)) for name in self.seiko.effectors}
+        self.offsets = {name: _NO_OFFSET for name in self.seiko.effectors}
         self.base_wrench_command = np.zeros(6)
         self.base_wrench = np.zeros(6)  # the one the last step's equilibrium holds
         self.touchdowns: dict[str, Touchdown] = {}  # free effectors resting on a surface
@@ -178,9 +186,9 @@ class Retargeter:
             effector.target_position, effector.target_rotation = seiko.effector_pose(name)
             self.filters[name].reset(effector.target_position, effector.target_rotation)
             self.commands[name] = None
-            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+            self.velocity_commands[name] = _STILL
             self.external_wrenches[name] = np.zeros(6)
-            self.offsets[name] = (np.zeros(3), np.eye(3))
+            self.offsets[name] = _NO_OFFSET
         self._held.clear()
         self.touchdowns.clear()
         seiko.base_wrench = self.base_wrench_command.copy()  # at rest, the static ID balances it at once
@@ -284,8 +292,8 @@ class Retargeter:
             reason = self.switching.request_enable(name)
             if reason is None:
                 self.commands[name] = None
-                self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
-                self.offsets[name] = (np.zeros(3), np.eye(3))
+                self.velocity_commands[name] = _STILL
+                self.offsets[name] = _NO_OFFSET
                 self.touchdowns.pop(name, None)
         elif action is ContactAction.DISABLE:
             reason = self.switching.request_disable(name, self.time)
@@ -303,12 +311,12 @@ class Retargeter:
         the robot on its own (the demo's base rose 7 mm).
         """
         for name, effector in self.seiko.effectors.items():
-            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
+            self.velocity_commands[name] = _STILL
             self.external_wrenches[name] = np.zeros(6)
             self.switching.set_normal_force_velocity(name, 0.0)
             if not effector.enabled:
                 self.commands[name] = PoseCommand(effector.target_position.copy(), effector.target_rotation.copy())
-                self.offsets[name] = (np.zeros(3), np.eye(3))
+                self.offsets[name] = _NO_OFFSET
 
     def set_normal_force_velocity(self, name: str, velocity: float) -> str | None:
         """Push mode: change the commanded normal force at ``velocity`` N/s (next update)."""
@@ -334,8 +342,8 @@ class Retargeter:
         for name in self.switching.released:
             # Tracking starts where the contact was: nothing commanded before it moves it.
             self.commands[name] = None
-            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
-            self.offsets[name] = (np.zeros(3), np.eye(3))
+            self.velocity_commands[name] = _STILL
+            self.offsets[name] = _NO_OFFSET
         for name, effector in seiko.effectors.items():
             flt = self.filters[name]
             if effector.enabled:
@@ -350,7 +358,7 @@ class Retargeter:
             command = self.commands[name]
             v_lin, v_ang = self.velocity_commands[name]
             touchdown = self._touchdown(name, center_p, center_R, events)
-            if self.admittance_enabled and np.any(self.external_wrenches[name]):
+            if self.admittance_enabled and self.external_wrenches[name].any():
                 a_lin, a_ang = admittance_velocity(self.external_wrenches[name], effector.spec.admittance_params)
                 if touchdown is not None:
                     a_lin = touchdown.tangential(a_lin)
@@ -369,8 +377,8 @@ class Retargeter:
             )
             if touchdown is not None:
                 effector.target_position = touchdown.clamp(effector.target_position)
-            self.velocity_commands[name] = (np.zeros(3), np.zeros(3))
-            if not (np.all(np.isfinite(effector.target_position)) and np.all(np.isfinite(effector.target_rotation))):
+            self.velocity_commands[name] = _STILL
+            if not math.isfinite(effector.target_position.sum() + effector.target_rotation.sum()):  # NaN and ±inf propagate
                 # Cannot happen with validated inputs; if it does, it must not reach the QP.
                 flt.reset(center_p, center_R)
                 effector.target_position, effector.target_rotation = center_p, center_R
@@ -430,7 +438,7 @@ class Retargeter:
             events.append(f"{name}: off the surface")
         spec = self.seiko.effectors[name].spec
         wrench = self.external_wrenches[name]
-        if spec.touchdown_threshold <= 0.0 or not np.any(wrench):
+        if spec.touchdown_threshold <= 0.0 or not wrench.any():
             return None
         normal = np.asarray(spec.normal, dtype=float) if spec.normal is not None else rotation[:, 2]
         touchdown = detect(wrench, normal / np.linalg.norm(normal), spec.touchdown_threshold, position)
@@ -442,11 +450,12 @@ class Retargeter:
     def _ramp_base_wrench(self, dt: float) -> None:
         """Move the base wrench of the next steps toward the command, at the preset's rates
         (scaled by the fade-in, which scales the contacts' wrench rates that must follow)."""
+        difference = self.base_wrench_command - self.seiko.base_wrench
+        if not difference.any():
+            return
         spec = self.preset.external_wrench
         step = np.array([spec.force_rate] * 3 + [spec.torque_rate] * 3) * (dt * self.fade_ratio)
-        change = np.clip(self.base_wrench_command - self.seiko.base_wrench, -step, step)
-        if np.any(change):
-            self.seiko.base_wrench = self.seiko.base_wrench + change
+        self.seiko.base_wrench = self.seiko.base_wrench + np.clip(difference, -step, step)
 
     def prepare(self, dt: float) -> None:
         """The next QP's state-dependent part (``SeikoQP.prepare``); never raises."""
@@ -462,8 +471,12 @@ class Retargeter:
         target may not leave the spheres around the current effector pose: pushing against a
         feasibility boundary does not wind it up.
         """
-        offset_p, offset_R = self.offsets[name]
-        if np.any(v_lin) or np.any(v_ang):
+        offset = self.offsets[name]
+        moving = v_lin.any() or v_ang.any()
+        if offset is _NO_OFFSET and not moving:
+            return command.position, command.rotation
+        offset_p, offset_R = offset
+        if moving:
             radius_p, radius_R = self.pose_filter_params.clamp_radius_lin, self.pose_filter_params.clamp_radius_ang
             moved_p = clamp_position_update_into_sphere(center_p, radius_p, command.position + offset_p, dt * v_lin)
             moved_R = clamp_orientation_update_into_sphere(center_R, radius_R, offset_R @ command.rotation, dt * v_ang)

@@ -332,8 +332,8 @@ class SeikoQP:
         self._prepared = _Prepared(self._state_key(dt), lin, t1 - t0, time.perf_counter() - t1)
 
     def _state_key(self, dt: float) -> tuple:
-        wrenches = [c.wrench for c in self.contacts] + [self.base_wrench]
-        return (dt, id(self._layout), self.q.tobytes(), np.concatenate(wrenches).tobytes())
+        wrenches = b"".join(c.wrench.tobytes() for c in self.contacts)
+        return (dt, id(self._layout), self.q.tobytes(), wrenches, self.base_wrench.tobytes())
 
     def build(self, dt: float) -> QPProblem:
         """The QP of the current state and targets (``prepare`` runs first if it is stale)."""
