@@ -29,8 +29,9 @@ import pinocchio as pin
 
 from seiko.bimanual import BimanualQP
 from seiko.feasibility import ContactSample, FeasibilityChecker, WorstMargins
-from seiko.preset import EffectorSpec, Preset, load_preset
+from seiko.preset import EffectorSpec, Preset, PresetError, load_preset
 from seiko.retargeter import Retargeter, rotation_from_wxyz
+from seiko.robot import Robot
 from seiko.scenario import BaseWrenchEvent, ContactEvent, PoseEvent, Scenario, WrenchEvent
 from seiko.solvers import DEFAULT_SOLVER
 
@@ -139,14 +140,17 @@ def robot_meta(retargeter: Retargeter) -> dict:
 
 
 def run_scenario(
-    scenario: Scenario, preset: Preset | None = None, solver: str = DEFAULT_SOLVER
+    scenario: Scenario, preset: Preset | None = None, solver: str = DEFAULT_SOLVER, robot: Robot | None = None
 ) -> RunLog:
+    """Run ``scenario`` on ``preset`` (by default the one it names), its ``robot`` model built
+    when not given. Raises ``PresetError`` if the preset's robot cannot even start: no static
+    equilibrium in its default posture and contacts (``seiko preset check`` says why)."""
     preset = preset or load_preset(scenario.robot)
     if preset.bimanual is not None:
         return run_bimanual_scenario(scenario, preset, solver)
-    retargeter = Retargeter(preset, solver=solver)
+    retargeter = Retargeter(preset, robot=robot, solver=solver)
     if not retargeter.reset():
-        raise RuntimeError(f"{preset.name}: {retargeter.fault}")
+        raise PresetError(f"{preset.location}: cannot start in the default posture: {retargeter.fault}")
     checker = FeasibilityChecker(retargeter.robot, com_margin=preset.support.com_margin)
     robot = retargeter.robot
     n = scenario.steps
@@ -259,7 +263,7 @@ def run_bimanual_scenario(scenario: Scenario, preset: Preset, solver: str = DEFA
     """A bimanual preset: ``effector = "object"`` pose events move the carried object."""
     qp = BimanualQP(preset, solver=solver)
     if qp.fault:
-        raise RuntimeError(f"{preset.name}: {qp.fault}")
+        raise PresetError(f"{preset.location}: cannot start in the default posture: {qp.fault}")
     robot = qp.robot
     checker = FeasibilityChecker(robot)
     n = scenario.steps

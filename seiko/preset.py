@@ -6,7 +6,9 @@ the limit factors, the QP weights and the effectors. Effectors have robot-indepe
 model (``plane`` or ``point``), friction, sizes, force bounds and task weights.
 
 Presets shipped with the package live in ``seiko/presets/<name>.toml``; ``load_preset`` also
-accepts a path to a user file. Unknown keys are errors: a typo must never be silently ignored.
+accepts a path to a user file. Paths in a preset (URDF, SRDF, composed parts, package folders)
+are relative to the preset file. Unknown keys are errors: a typo must never be silently ignored.
+Every field, with its unit and default: ``docs/presets.md``.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from typing import Any, Literal
 
 from seiko.admittance import AdmittanceParams
 from seiko.environment import Prop, PropError, parse_props
-from seiko.robot import FrameSpec, LimitSpec, Robot, resolve_uri
+from seiko.robot import FrameSpec, JointLimitOverride, LimitSpec, ModelError, Robot, package_dirs, resolve_uri
 from seiko.urdf_composition import UrdfPart, compose_urdf
 
 ContactKind = Literal["plane", "point"]
@@ -169,29 +171,36 @@ class Preset:
     parts: tuple[UrdfPart, ...] = ()
     bimanual: BimanualSpec | None = None
     source: Path | None = None
+    package_dirs: tuple[Path, ...] = ()  # searched first for package:// URIs
 
     def robot(self, with_visuals: bool = False) -> Robot:
-        robot = Robot(
-            self.urdf,
-            urdf_xml=compose_urdf(list(self.parts), self.name) if self.parts else None,
-            srdf=self.srdf,
-            floating_base=self.floating_base,
-            locked_joints=self.locked_joints,
-            frames=self.frames,
-            posture=self.posture,
-            limit_spec=self.limits,
-            with_visuals=with_visuals,
-        )
+        """The robot model; a ``PresetError`` naming the preset when it cannot be built."""
+        try:
+            robot = Robot(
+                self.urdf,
+                urdf_xml=compose_urdf(list(self.parts), self.name) if self.parts else None,
+                srdf=self.srdf,
+                floating_base=self.floating_base,
+                locked_joints=self.locked_joints,
+                frames=self.frames,
+                posture=self.posture,
+                limit_spec=self.limits,
+                with_visuals=with_visuals,
+                package_dirs=self.package_dirs,
+            )
+        except (ModelError, KeyError, FileNotFoundError) as error:
+            message = error.args[0] if isinstance(error, KeyError) and error.args else str(error)
+            raise PresetError(f"{self.location}: model: {message}") from None
         for effector in self.effectors:
             try:
                 robot.frame_id(effector.frame)
             except KeyError as error:
-                raise PresetError(f"{self._where()}: effectors.{effector.name}.frame: {error}") from None
+                raise PresetError(f"{self.location}: effectors.{effector.name}.frame: {error}") from None
         for joint in self.weights.torque_per_joint:
             try:
                 robot.joint_index(joint)
             except KeyError as error:
-                raise PresetError(f"{self._where()}: weights.torque_per_joint: {error}") from None
+                raise PresetError(f"{self.location}: weights.torque_per_joint: {error}") from None
         return robot
 
     def effector(self, name: str) -> EffectorSpec:
@@ -204,7 +213,9 @@ class Preset:
     def effector_names(self) -> list[str]:
         return [e.name for e in self.effectors]
 
-    def _where(self) -> str:
+    @property
+    def location(self) -> str:
+        """The preset's file, for messages (its name when it was parsed from text)."""
         return str(self.source) if self.source else f"preset {self.name!r}"
 
 
@@ -237,9 +248,11 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
     name = reader.take("name", str)
     description = reader.take("description", str, "")
     model = reader.table("model")
+    folder = source.parent if source else None
+    user_dirs = tuple(_path(d, folder) for d in model.take("package_dirs", list, []))
     parts = tuple(
         UrdfPart(
-            resolve_uri(p.take("urdf", str), source.parent if source else None),
+            _resolve(p.take("urdf", str), folder, user_dirs, where),
             p.take("prefix", str),
             tuple(float(x) for x in p.take("translation", list, [0.0, 0.0, 0.0])),
             tuple(float(x) for x in p.take("rpy", list, [0.0, 0.0, 0.0])),
@@ -268,8 +281,7 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         for f in model.tables("frames")
     )
     model.done()
-    limits_table = reader.table("limits", optional=True)
-    limits = LimitSpec(**limits_table.dataclass_kwargs(LimitSpec)) if limits_table else LimitSpec()
+    limits = _limits(reader.table("limits", optional=True), where)
     weights_table = reader.table("weights", optional=True)
     weights = Weights(**weights_table.dataclass_kwargs(Weights)) if weights_table else Weights()
     defaults = reader.raw("effector_defaults") or {}
@@ -321,8 +333,8 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
     return Preset(
         name=name,
         description=description,
-        urdf=urdf if (urdf is None or urdf.startswith("package://")) else str(resolve_uri(urdf, source.parent if source else None)),
-        srdf=srdf if (srdf is None or srdf.startswith("package://")) else str(resolve_uri(srdf, source.parent if source else None)),
+        urdf=urdf if (urdf is None or urdf.startswith("package://")) else str(_resolve(urdf, folder, user_dirs, where)),
+        srdf=srdf if (srdf is None or srdf.startswith("package://")) else str(_resolve(srdf, folder, user_dirs, where)),
         floating_base=base == "floating",
         posture=posture,
         locked_joints=locked,
@@ -338,7 +350,54 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
         parts=parts,
         bimanual=bimanual,
         source=source,
+        package_dirs=user_dirs,
     )
+
+
+def _path(text: Any, folder: Path | None) -> Path:
+    """A folder named in a preset: relative to the preset file (else the working directory)."""
+    path = Path(str(text)).expanduser()
+    return folder / path if folder is not None and not path.is_absolute() else path
+
+
+def _resolve(uri: str, folder: Path | None, user_dirs: tuple[Path, ...], where: str) -> Path:
+    try:
+        return resolve_uri(uri, folder, package_dirs(user_dirs))
+    except FileNotFoundError as error:
+        raise PresetError(f"{where}: {error}") from None
+
+
+def _limits(table: _Reader | None, where: str) -> LimitSpec:
+    """``[limits]``, its ``[limits.joints.<name or pattern>]`` tables checked field by field."""
+    if table is None:
+        return LimitSpec()
+    kwargs = table.dataclass_kwargs(LimitSpec)
+    joints = {}
+    for pattern, value in (kwargs.pop("joints", None) or {}).items():
+        prefix = f"limits.joints.{pattern}."
+        if not isinstance(value, dict):
+            raise PresetError(f"{where}: limits.joints.{pattern} must be a table (position, velocity, torque)")
+        override = JointLimitOverride(**_Reader(value, where, prefix).dataclass_kwargs(JointLimitOverride))
+        position = override.position
+        if position is not None:
+            numbers = list(position) if isinstance(position, list) else []
+            if len(numbers) != 2 or not all(_number(x) for x in numbers) or not numbers[0] < numbers[1]:
+                raise PresetError(f"{where}: {prefix}position must be [lower, upper] with lower < upper (rad or m)")
+            override = JointLimitOverride((float(numbers[0]), float(numbers[1])), override.velocity, override.torque)
+        for name in ("velocity", "torque"):
+            bound = getattr(override, name)
+            if bound is not None and not (_number(bound) and bound > 0.0):
+                raise PresetError(f"{where}: {prefix}{name} must be a positive number")
+        joints[pattern] = JointLimitOverride(
+            override.position,
+            None if override.velocity is None else float(override.velocity),
+            None if override.torque is None else float(override.torque),
+        )
+    return LimitSpec(**kwargs, joints=joints)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 class _Reader:

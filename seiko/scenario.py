@@ -2,7 +2,7 @@
 
 ::
 
-    robot = "talos"            # preset name (or a path to a preset file)
+    robot = "talos"            # preset name, or a preset file (relative to this file)
     dt = 0.002                 # s
     duration = 12.0            # s
     # optional [[props]]: boxes to make contacts on (seiko.environment)
@@ -147,6 +147,7 @@ def parse_scenario(text: str, source: Path | None = None, effectors: list[str] |
     robot = data.get("robot")
     if not isinstance(robot, str) or not robot:
         raise ScenarioError(f"{where}: field 'robot' must be a preset name")
+    robot = _preset_reference(robot, source)
     dt = _positive(data.get("dt", 0.002), f"{where}: field 'dt'")
     duration = _positive(data.get("duration"), f"{where}: field 'duration'")
     raw_events = data.get("events", [])
@@ -158,6 +159,18 @@ def parse_scenario(text: str, source: Path | None = None, effectors: list[str] |
         events.append(_event(entry, _Locator(where, index, text_lines, block), effectors))
     events.sort(key=lambda e: e.t)
     return Scenario(robot, dt, duration, tuple(events), props, source)
+
+
+def _preset_reference(robot: str, source: Path | None) -> str:
+    """A shipped preset's name as it is; a preset file (``.toml``, or a path with a folder) made
+    absolute against the scenario's folder, so that the scenario runs from any directory — and
+    the processes it is handed to (``seiko demo``) find the same file."""
+    path = Path(robot).expanduser()
+    if path.suffix != ".toml" and path.parent == Path("."):
+        return robot
+    if not path.is_absolute() and source is not None:
+        path = source.resolve().parent / path
+    return str(path)
 
 
 class _Locator:

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 
 from seiko.offline import run_scenario
-from seiko.preset import load_preset
+from seiko.preset import PresetError, load_preset
 from seiko.scenario import ScenarioError, available_scenarios, load_scenario, parse_scenario, scenario_path
 from seiko.solvers import DEFAULT_SOLVER, SOLVERS
 
@@ -32,10 +32,12 @@ def retarget(name_or_path: str, log_path: str | None, solver: str, rerun_path: s
         # Validate effector names against the robot before running anything.
         allowed = preset.effector_names + (["object"] if preset.bimanual else [])
         parse_scenario(path.read_text(), source=path, effectors=allowed)
-    except (ScenarioError, KeyError, FileNotFoundError) as error:
-        print(f"seiko retarget: {error}", file=sys.stderr)
+        robot = None if preset.bimanual else preset.robot()  # a broken model: one line, here
+        run = run_scenario(scenario, preset, solver, robot)
+    except (ScenarioError, PresetError, KeyError, FileNotFoundError) as error:
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        print(f"seiko retarget: {message}", file=sys.stderr)
         return 2
-    run = run_scenario(scenario, preset, solver)
     print(f"scenario {path} on {preset.name} ({solver}), dt {scenario.dt * 1e3:.1f} ms, {scenario.duration:.1f} s")
     for line in run.summary.lines():
         print("  " + line)
