@@ -189,18 +189,17 @@ class Preset:
                 package_dirs=self.package_dirs,
             )
         except (ModelError, KeyError, FileNotFoundError) as error:
-            message = error.args[0] if isinstance(error, KeyError) and error.args else str(error)
-            raise PresetError(f"{self.location}: model: {message}") from None
+            raise PresetError(f"{self.location}: model: {_message(error)}") from None
         for effector in self.effectors:
             try:
                 robot.frame_id(effector.frame)
             except KeyError as error:
-                raise PresetError(f"{self.location}: effectors.{effector.name}.frame: {error}") from None
+                raise PresetError(f"{self.location}: effectors.{effector.name}.frame: {_message(error)}") from None
         for joint in self.weights.torque_per_joint:
             try:
                 robot.joint_index(joint)
             except KeyError as error:
-                raise PresetError(f"{self.location}: weights.torque_per_joint: {error}") from None
+                raise PresetError(f"{self.location}: weights.torque_per_joint: {_message(error)}") from None
         return robot
 
     def effector(self, name: str) -> EffectorSpec:
@@ -217,6 +216,11 @@ class Preset:
     def location(self) -> str:
         """The preset's file, for messages (its name when it was parsed from text)."""
         return str(self.source) if self.source else f"preset {self.name!r}"
+
+
+def _message(error: Exception) -> str:
+    """An error's text; a ``KeyError``'s without the quotes ``str`` adds."""
+    return str(error.args[0]) if isinstance(error, KeyError) and error.args else str(error)
 
 
 def available_presets() -> list[str]:

@@ -14,6 +14,7 @@ import sys
 SUBCOMMANDS = [
     # (name, module, help)
     ("retarget", "services.retarget", "run a scenario offline and print a summary"),
+    ("preset", "services.preset", "check a robot preset: its model, limits, effectors, standing and warnings"),
     ("bench", "services.bench", "time whole retargeting steps (or --e2e: latency over Zenoh)"),
     ("robot", "services.robot", "the robot-side service: SEIKO at a fixed rate over Zenoh"),
     ("operator", "services.operator", "the operator-side process"),

@@ -7,8 +7,8 @@ compiles it, so masses, inertias and kinematics are an independent reading of th
 - **base**: a free joint on the root link for a floating base; a fixed base stays welded to
   the world. MuJoCo's free joint ``qpos = [p (3), quat wxyz (4)]`` is the root link frame,
   like Pinocchio's free flyer (which stores the quaternion xyzw).
-- **joints**: matched by name to the Pinocchio joint order; the preset's locked joints become
-  fixed joints at their posture value. Each actuated joint gets a position servo
+- **joints**: matched by name to the Pinocchio joint order; the locked joints (the preset's, and
+  continuous joints SEIKO locks) become fixed joints at their posture value. Each actuated joint gets a position servo
   (``kp·(q* − q) − kd·q̇``) and a motor for the feed-forward torque; MuJoCo clamps their sum to
   the URDF effort limit (``actuatorfrcrange``). Gains and rotor inertia (armature) scale with
   the effort limit (``ServoGains``).
@@ -36,7 +36,7 @@ import pinocchio as pin
 
 from seiko.environment import Prop
 from seiko.preset import EffectorSpec, Preset
-from seiko.robot import Robot, package_dirs
+from seiko.robot import Robot
 
 ROBOT_GROUP = 1  # contype of robot geoms: they collide with the world, not with each other
 WORLD_GROUP = 2
@@ -128,7 +128,7 @@ def build_model(
 ) -> SimModel:
     """Compile the MuJoCo model of ``preset``'s robot with the preset's props plus ``props``."""
     robot = robot or preset.robot()
-    spec = mujoco.MjSpec.from_string(_mujoco_urdf(preset, robot))
+    spec = mujoco.MjSpec.from_string(_mujoco_urdf(robot))
     spec.option.timestep = options.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # servo damping, implicitly
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # the exact Coulomb cone
@@ -168,21 +168,21 @@ def build_model(
 # --- the URDF, as MuJoCo reads it --------------------------------------------------------------
 
 
-def _mujoco_urdf(preset: Preset, robot: Robot) -> str:
-    """The preset's URDF without meshes, locked joints fixed, plus MuJoCo's compiler options.
+def _mujoco_urdf(robot: Robot) -> str:
+    """The URDF the robot was built from without meshes, locked joints fixed, plus MuJoCo's
+    compiler options.
 
     Visual and collision meshes are dropped (MuJoCo cannot resolve ``package://`` URIs, and
     collision is added where it matters); inertias stay. ``fusestatic="false"`` keeps every
     link as a body so that frames can be looked up by link name.
     """
-    tree = ET.parse(robot.urdf_path)
-    urdf = tree.getroot()
+    urdf = ET.fromstring(robot.urdf_xml)  # as Pinocchio read it: continuous joints given a range are revolute
     for link in urdf.findall("link"):
         for element in link.findall("visual") + link.findall("collision"):
             link.remove(element)
     for element in urdf.findall("transmission") + urdf.findall("gazebo"):
         urdf.remove(element)
-    locked = _locked_positions(preset, robot)
+    locked = robot.locked_positions
     for joint in urdf.findall("joint"):
         name = joint.get("name")
         if name in locked:
@@ -190,20 +190,6 @@ def _mujoco_urdf(preset: Preset, robot: Robot) -> str:
     extension = ET.SubElement(urdf, "mujoco")
     ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", autolimits="true")
     return ET.tostring(urdf, encoding="unicode")
-
-
-def _locked_positions(preset: Preset, robot: Robot) -> dict[str, float]:
-    """The posture value of each locked joint, read from the full (unreduced) model."""
-    if not preset.locked_joints:
-        return {}
-    full = pin.buildModelFromUrdf(str(robot.urdf_path))
-    if robot.srdf_path is not None:
-        pin.loadReferenceConfigurations(full, str(robot.srdf_path), False)
-    if isinstance(preset.posture, str):
-        q = full.referenceConfigurations[preset.posture]
-        return {n: float(q[full.joints[full.getJointId(n)].idx_q]) for n in preset.locked_joints}
-    values = preset.posture or {}
-    return {n: float(values.get(n, 0.0)) for n in preset.locked_joints}
 
 
 def _fix_joint(joint: ET.Element, position: float) -> None:
@@ -287,7 +273,7 @@ def _add_effector_geometry(spec: mujoco.MjSpec, preset: Preset, robot: Robot, op
         if effector.is_plane:
             if collision is None:
                 collision = pin.buildGeomFromUrdf(
-                    robot.model, str(robot.urdf_path), pin.GeometryType.COLLISION, package_dirs=[str(d) for d in package_dirs()]
+                    robot.model, str(robot.urdf_path), pin.GeometryType.COLLISION, package_dirs=[str(d) for d in robot.search_dirs]
                 )
             lower, upper = _sole_footprint(robot, collision, effector)
             geom.type = mujoco.mjtGeom.mjGEOM_BOX
