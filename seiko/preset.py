@@ -252,7 +252,7 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
     name = reader.take("name", str)
     description = reader.take("description", str, "")
     model = reader.table("model")
-    folder = source.parent if source else None
+    folder = source.resolve().parent if source else None
     user_dirs = tuple(_path(d, folder) for d in model.take("package_dirs", list, []))
     parts = tuple(
         UrdfPart(
@@ -361,7 +361,7 @@ def parse_preset(text: str, source: Path | None = None) -> Preset:
 def _path(text: Any, folder: Path | None) -> Path:
     """A folder named in a preset: relative to the preset file (else the working directory)."""
     path = Path(str(text)).expanduser()
-    return folder / path if folder is not None and not path.is_absolute() else path
+    return (folder / path).resolve() if folder is not None and not path.is_absolute() else path
 
 
 def _resolve(uri: str, folder: Path | None, user_dirs: tuple[Path, ...], where: str) -> Path:

@@ -180,6 +180,7 @@ def _mujoco_urdf(robot: Robot) -> str:
     for link in urdf.findall("link"):
         for element in link.findall("visual") + link.findall("collision"):
             link.remove(element)
+        _valid_inertia(link)
     for element in urdf.findall("transmission") + urdf.findall("gazebo"):
         urdf.remove(element)
     locked = robot.locked_positions
@@ -190,6 +191,30 @@ def _mujoco_urdf(robot: Robot) -> str:
     extension = ET.SubElement(urdf, "mujoco")
     ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="true", autolimits="true")
     return ET.tostring(urdf, encoding="unicode")
+
+
+def _valid_inertia(link: ET.Element) -> None:
+    """Replace an inertia tensor with a negative eigenvalue, which MuJoCo refuses to compile, by
+    the isotropic one of the same mean principal moment (in place).
+
+    Such tensors are data errors of negligible links (Tiago's antennas: 1 mg, 1e-8 kg·m²);
+    Pinocchio takes them as they are, so the two models differ there only.
+    """
+    inertia = link.find("inertial/inertia")
+    if inertia is None:
+        return
+    get = lambda key: float(inertia.get(key, "0"))  # noqa: E731
+    tensor = np.array([
+        [get("ixx"), get("ixy"), get("ixz")], [get("ixy"), get("iyy"), get("iyz")], [get("ixz"), get("iyz"), get("izz")],
+    ])
+    moments = np.linalg.eigvalsh(tensor)
+    if moments.min() >= 0.0:
+        return
+    moment = float(np.mean(np.abs(moments)))
+    for key in ("ixy", "ixz", "iyz"):
+        inertia.set(key, "0")
+    for key in ("ixx", "iyy", "izz"):
+        inertia.set(key, repr(moment))
 
 
 def _fix_joint(joint: ET.Element, position: float) -> None:

@@ -78,7 +78,7 @@ def test_the_shipped_example_scenario_parses():
 
 
 def test_an_unknown_scenario_name_lists_the_shipped_ones():
-    with pytest.raises(FileNotFoundError, match=r"'nope'; shipped: \['go2_crawl', 'go2_step', 'talos_lean_on_wall'"):
+    with pytest.raises(FileNotFoundError, match=r"'nope'; shipped: \['go2_crawl', 'go2_step', .*'talos_lean_on_wall'"):
         load_scenario("nope")
 
 
