@@ -366,7 +366,7 @@ def _path(text: Any, folder: Path | None) -> Path:
 
 def _resolve(uri: str, folder: Path | None, user_dirs: tuple[Path, ...], where: str) -> Path:
     try:
-        return resolve_uri(uri, folder, package_dirs(user_dirs))
+        return resolve_uri(uri, folder, package_dirs(user_dirs)).resolve()
     except FileNotFoundError as error:
         raise PresetError(f"{where}: {error}") from None
 

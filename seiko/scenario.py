@@ -169,7 +169,7 @@ def _preset_reference(robot: str, source: Path | None) -> str:
     if path.suffix != ".toml" and path.parent == Path("."):
         return robot
     if not path.is_absolute() and source is not None:
-        path = source.resolve().parent / path
+        path = (source.resolve().parent / path).resolve()
     return str(path)
 
 

@@ -7,6 +7,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from seiko.contact import ContactAction
@@ -166,3 +167,67 @@ def test_an_offline_run_logs_every_step_and_stays_feasible(talos_preset):
     assert np.all(drops > 0.0) and np.all(drops <= 60.0 * 0.002 + 1e-9)
     assert arrays["enabled__right_foot"].all() and not arrays["enabled__left_hand"].any()
     assert any("disable right_foot" in e for _, e in summary.events)
+
+
+def test_a_preset_file_named_by_a_scenario_is_found_next_to_the_scenario_from_any_directory(tmp_path, monkeypatch):
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "arm.toml").write_text(
+        'name = "arm"\n[model]\nurdf = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"\n'
+        'base = "fixed"\n[effectors.hand]\nframe = "panda_hand"\ncontact = "point"\n'
+    )
+    (tmp_path / "scenarios").mkdir()
+    path = tmp_path / "scenarios" / "still.toml"
+    path.write_text('robot = "../robots/arm.toml"\nduration = 0.1\n')
+    monkeypatch.chdir(tmp_path / "robots")  # where a path relative to the working directory would miss
+    scenario = load_scenario(path)
+    assert Path(scenario.robot) == (tmp_path / "robots" / "arm.toml").resolve()
+    assert run_scenario(scenario).summary.infeasible_steps == 0
+    assert parse_scenario('robot = "talos"\nduration = 1.0\n', source=path).robot == "talos"  # a name stays a name
+
+
+def _frame_positions(preset_name: str, q: np.ndarray, frame: str) -> np.ndarray:
+    """World positions (N×3) of a frame along a logged trajectory."""
+    robot = load_preset(preset_name).robot()
+    frame_id = robot.frame_id(frame)
+    positions = []
+    for configuration in q:
+        pin.framesForwardKinematics(robot.model, robot.data, configuration)
+        positions.append(robot.data.oMf[frame_id].translation.copy())
+    return np.array(positions)
+
+
+def test_solo12_steps_two_feet_forward_on_three_feet_within_its_real_limits():
+    """Each stepped foot goes up 4 cm and comes down 4 cm ahead; the others do not move; the
+    CoM keeps its 15 mm inside three feet; torques stay within Solo12's 2.16 Nm (0.8 x 2.7 Nm)."""
+    _, run = offline_run("solo12_step")
+    arrays, summary = run.arrays, run.summary
+    assert summary.failed_steps == summary.infeasible_steps == 0
+    assert summary.target_errors.keys() == {"lf_foot", "rh_foot"} and max(summary.target_errors.values()) < 2e-3
+    assert summary.max_contact_drift < 1e-6 and summary.min_com_margin >= 0.015 - 2e-3
+    assert np.abs(arrays["tau"]).max() <= 0.8 * 2.7 + 1e-6
+    feet = {"lf_foot": "FL_FOOT", "rh_foot": "HR_FOOT", "rf_foot": "FR_FOOT"}
+    positions = {name: _frame_positions("solo12", arrays["q"][::25], frame) for name, frame in feet.items()}
+    for stepped in ("lf_foot", "rh_foot"):
+        path = positions[stepped]
+        assert path[:, 2].max() - path[0, 2] > 0.038  # lifted
+        assert path[-1] - path[0] == pytest.approx([0.04, 0.0, -0.005], abs=2e-3)  # 4 cm ahead, 5 mm into the ground
+    assert np.ptp(positions["rf_foot"], axis=0).max() < 1e-6  # a stance foot stays put
+    enabled = np.array([arrays[f"enabled__{f}"] for f in ("lf_foot", "rf_foot", "lh_foot", "rh_foot")])
+    assert enabled.sum(axis=0).min() == 3
+
+
+def test_tiago_rests_its_hand_on_the_table_and_the_table_carries_part_of_the_arm():
+    _, run = offline_run("tiago_rest_on_table")
+    arrays, summary = run.arrays, run.summary
+    assert summary.failed_steps == summary.infeasible_steps == 0 and summary.target_errors["hand"] < 3e-3
+    t, enabled = arrays["t"], arrays["enabled__hand"]
+    held = enabled & (t > 6.0) & (t < 9.0)  # made (at 5.25 s) and not yet being released
+    assert held.sum() > 1000 and summary.max_contact_drift < 1e-6
+    force = arrays["wrench__hand"][held]
+    assert np.all(force[:, 2] >= 5.0 - 1e-6) and np.all(force[:, 2] <= 100.0)  # the preset's bounds
+    hand = _frame_positions("tiago", arrays["q"][held][::100], "arm_tool_link")
+    assert np.allclose(hand, [0.70, 0.10, 0.495], atol=2e-3)  # where it was put down
+    arm = arrays["tau"][:, 1:]  # the lift's force excluded, as in the preset's torque weights
+    before = (arm[(t > 4.5) & (t < 5.0)] ** 2).sum(axis=1).mean()
+    resting = (arm[held] ** 2).sum(axis=1).mean()
+    assert resting < 0.8 * before  # SEIKO minimizes the arm's torques: the table takes some load
