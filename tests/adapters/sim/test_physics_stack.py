@@ -98,3 +98,27 @@ def test_go2_refuses_to_lift_two_feet_and_stays_up(tmp_path):
     assert_stays_up(balance, robot, scenario, slip=0.005)
     refusals = {reason: n for reason, n in robot["rejected"].items() if "lh_foot" in reason and "line" in reason}
     assert sum(refusals.values()) == 2, robot["rejected"]
+
+
+def test_seiko_steps_solo12_forward_on_three_feet(tmp_path):
+    """A 2.5 kg robot with 2.7 Nm joints: two feet stepped 4 cm forward, touching down on the
+    ground they were aimed 5 mm into; the feet in contact slip under 4 mm (measured: ~1.5)."""
+    scenario = scenario_path("solo12_step")
+    balance, robot = physics_run(tmp_path, scenario)
+    assert_stays_up(balance, robot, scenario, slip=0.004)
+    operator = (tmp_path / "run" / "operator.log").read_text()
+    for foot in ("lf_foot", "rh_foot"):
+        assert f"{foot}: contact released" in operator and f"{foot}: contact enabled" in operator
+        assert f"{foot}: touchdown" in operator  # the swing foot met the physical ground
+
+
+def test_seiko_rests_tiagos_hand_on_a_table_and_it_holds(tmp_path):
+    """The base is bolted: what can fail is the hand. It reaches the table in the physics (a
+    touchdown), holds there while the contact is made and released, and does not slide."""
+    scenario = scenario_path("tiago_rest_on_table")
+    balance, robot = physics_run(tmp_path, scenario)
+    assert_stays_up(balance, robot, scenario, slip=0.001)
+    assert "hand" in balance["slip_max"]  # the contact was watched
+    operator = (tmp_path / "run" / "operator.log").read_text()
+    touched = operator.index("hand: touchdown")
+    assert touched < operator.index("hand: contact enabled") < operator.index("hand: contact released")
