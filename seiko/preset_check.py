@@ -11,9 +11,9 @@
 
 and warnings about data that loads but would make a run wrong or meaningless:
 
-- placeholder limits in the model (URDF values not overridden): a revolute bound beyond a full
-  turn (the QP then has no position limit), velocities or efforts of URDF exporters' round
-  numbers (>= 100 rad/s, >= 1000 Nm), zero velocity or effort;
+- placeholder limits in the model (the URDF's, where the preset does not override them): a
+  revolute bound beyond a full turn (the QP then has no position limit), velocities or efforts of
+  URDF exporters' round numbers (>= 100 rad/s, >= 1000 Nm), zero velocity or effort;
 - continuous joints locked automatically;
 - effector frames far (> 0.1 m) from the robot;
 - a default posture outside the enforced limits (SEIKO clamps it at start);
@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import coal  # Pinocchio's collision library, installed with it
 import numpy as np
 import pinocchio as pin
 
@@ -75,7 +76,7 @@ def check_preset(preset: Preset) -> PresetReport:
     return report
 
 
-def joint_kind(robot: Robot, name: str) -> str:
+def _joint_kind(robot: Robot, name: str) -> str:
     """``"prismatic"`` or ``"revolute"``: the units of a joint's limits."""
     shortname = robot.model.joints[robot.model.getJointId(name)].shortname()
     return "prismatic" if shortname.startswith("JointModelP") else "revolute"
@@ -87,9 +88,11 @@ def _model(report: PresetReport, preset: Preset, robot: Robot) -> None:
     add(f"  file      {preset.location}")
     source = robot.urdf_path if robot.urdf_path else f"composed of {len(preset.parts)} URDFs"
     add(f"  model     {source}" + (f" + {robot.srdf_path.name}" if robot.srdf_path else ""))
+    # A fixed base's root link is part of the world: only the links that move count.
+    mass = (f"mass {robot.mass:.2f} kg (weight {robot.mass * GRAVITY:.1f} N)" if robot.floating_base
+            else f"moving mass {robot.mass:.2f} kg")
     base = "floating" if robot.floating_base else "fixed"
-    add(f"  base      {base}; nq {robot.nq}, nv {robot.nv}, {robot.nj} actuated joints; "
-        f"mass {robot.mass:.2f} kg (weight {robot.mass * GRAVITY:.1f} N)")
+    add(f"  base      {base}; nq {robot.nq}, nv {robot.nv}, {robot.nj} actuated joints; {mass}")
     locked = [f"{n} ({_locked_value(robot, n)})" for n in preset.locked_joints]
     locked += [f"{n} (continuous, locked automatically at {robot.locked_positions[n]:.3f} rad)" for n in robot.auto_locked]
     add("  locked    " + (", ".join(locked) if locked else "none"))
@@ -113,7 +116,7 @@ def _joints(report: PresetReport, robot: Robot) -> None:
     width = max((len(n) for n in robot.joint_names), default=0)
     placeholders: dict[str, list[str]] = {"position": [], "velocity": [], "torque": [], "zero": []}
     for i, name in enumerate(robot.joint_names):
-        kind = joint_kind(robot, name)
+        kind = _joint_kind(robot, name)
         unit_q, unit_v, unit_t = UNITS[kind]
         joint = model.joints[model.getJointId(name)]
         mark = "*" if name in robot.overridden else " "
@@ -190,8 +193,6 @@ def _distance_to_robot(robot: Robot, data: pin.Data):
     except (ValueError, RuntimeError):  # meshes that cannot be found: fall back to the links
         geometry = None
     if geometry is not None and geometry.ngeoms:
-        import coal  # Pinocchio's collision library, installed with it
-
         geometry_data = pin.GeometryData(geometry)
         pin.updateGeometryPlacements(robot.model, data, geometry, geometry_data)
         probe = coal.Sphere(1e-6)

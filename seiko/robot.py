@@ -191,10 +191,10 @@ class Robot:
         with_visuals: bool = False,
         package_dirs: tuple[Path, ...] = (),
     ) -> None:
-        extra = list(package_dirs)
-        self.urdf_path = resolve_uri(urdf, search=_package_dirs(extra)) if urdf_xml is None else None
+        search = _package_dirs(list(package_dirs))
+        self.urdf_path = resolve_uri(urdf, search=search) if urdf_xml is None else None
         # Relative mesh paths are relative to the URDF (Pinocchio searches them in these folders).
-        self.search_dirs = ([self.urdf_path.parent] if self.urdf_path else []) + _package_dirs(extra)
+        self.search_dirs = ([self.urdf_path.parent] if self.urdf_path else []) + search
         self.srdf_path = resolve_uri(srdf, search=self.search_dirs) if srdf else None
         self.floating_base = floating_base
         source = str(self.urdf_path) if self.urdf_path else "<URDF document>"
@@ -204,11 +204,12 @@ class Robot:
         root = pin.JointModelFreeFlyer() if floating_base else None
         with _urdfdom_errors(source):
             model = pin.buildModelFromXML(self.urdf_xml, root) if root is not None else pin.buildModelFromXML(self.urdf_xml)
-        visual_model = (
-            pin.buildGeomFromUrdfString(model, self.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs)
-            if with_visuals
-            else None
-        )
+        visual_model = None
+        if with_visuals:
+            try:
+                visual_model = pin.buildGeomFromUrdfString(model, self.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs)
+            except (ValueError, RuntimeError) as error:  # a mesh that cannot be found
+                raise ModelError(f"{source}: {_first_line(error)} (searched {dirs})") from None
         if self.srdf_path is not None:
             try:
                 pin.loadReferenceConfigurations(model, str(self.srdf_path), False)
