@@ -381,21 +381,19 @@ def _limits(table: _Reader | None, where: str) -> LimitSpec:
         prefix = f"limits.joints.{pattern}."
         if not isinstance(value, dict):
             raise PresetError(f"{where}: limits.joints.{pattern} must be a table (position, velocity, torque)")
-        override = JointLimitOverride(**_Reader(value, where, prefix).dataclass_kwargs(JointLimitOverride))
-        position = override.position
-        if position is not None:
-            numbers = list(position) if isinstance(position, list) else []
-            if len(numbers) != 2 or not all(_number(x) for x in numbers) or not numbers[0] < numbers[1]:
-                raise PresetError(f"{where}: {prefix}position must be [lower, upper] with lower < upper (rad or m)")
-            override = JointLimitOverride((float(numbers[0]), float(numbers[1])), override.velocity, override.torque)
+        given = _Reader(value, where, prefix).dataclass_kwargs(JointLimitOverride)
+        position = given.get("position")
+        if position is not None and not (
+            isinstance(position, list) and len(position) == 2 and all(map(_number, position)) and position[0] < position[1]
+        ):
+            raise PresetError(f"{where}: {prefix}position must be [lower, upper] with lower < upper (rad or m)")
         for name in ("velocity", "torque"):
-            bound = getattr(override, name)
-            if bound is not None and not (_number(bound) and bound > 0.0):
+            if name in given and not (_number(given[name]) and given[name] > 0.0):
                 raise PresetError(f"{where}: {prefix}{name} must be a positive number")
         joints[pattern] = JointLimitOverride(
-            override.position,
-            None if override.velocity is None else float(override.velocity),
-            None if override.torque is None else float(override.torque),
+            position=None if position is None else (float(position[0]), float(position[1])),
+            velocity=None if "velocity" not in given else float(given["velocity"]),
+            torque=None if "torque" not in given else float(given["torque"]),
         )
     return LimitSpec(**kwargs, joints=joints)
 

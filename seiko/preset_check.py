@@ -17,6 +17,8 @@ and warnings about data that loads but would make a run wrong or meaningless:
 - continuous joints locked automatically;
 - effector frames far (> 0.1 m) from the robot;
 - a default posture outside the enforced limits (SEIKO clamps it at start);
+- contacts made at start whose normal is tilted (> 10°) from vertical: the robot does not stand
+  on flat ground (a point's normal is its frame's z unless the preset gives ``normal``);
 - contact minimum normal forces that together exceed the robot's weight;
 - no static equilibrium in the default standing, or one the feasibility check refuses.
 
@@ -46,6 +48,7 @@ FULL_TURN = 2.0 * math.pi  # rad: a revolute bound beyond it leaves the joint no
 PLACEHOLDER_SPEED = {"revolute": 100.0, "prismatic": 10.0}  # rad/s, m/s
 PLACEHOLDER_EFFORT = {"revolute": 1000.0, "prismatic": 10000.0}  # Nm, N
 FAR_FROM_ROBOT = 0.1  # m: an effector frame farther than this from the robot touches nothing of it
+TILTED = math.radians(10.0)  # rad: a contact normal at start this far from vertical is not on flat ground
 UNITS = {"revolute": ("rad", "rad/s", "Nm"), "prismatic": ("m", "m/s", "N")}
 
 
@@ -168,6 +171,23 @@ def _effectors(report: PresetReport, preset: Preset, robot: Robot) -> None:
                 f"effector {spec.name}: frame {spec.frame} is {gap:.2f} m from the robot's {measured_to}: "
                 "a contact there touches nothing of the robot (a wrong frame or offset?)"
             )
+        if spec.enabled and robot.floating_base:
+            _tilt_warning(report, spec, data.oMf[robot.frame_id(spec.frame)].rotation[:, 2])
+
+
+def _tilt_warning(report: PresetReport, spec: EffectorSpec, frame_z: np.ndarray) -> None:
+    """A contact the robot starts on whose normal is not vertical: a point's normal defaults to
+    its frame's z, which on a leg's last link rarely is."""
+    given = spec.normal is not None and not spec.is_plane
+    normal = np.asarray(spec.normal, dtype=float) if given else frame_z
+    tilt = math.acos(float(np.clip(normal[2] / np.linalg.norm(normal), -1.0, 1.0)))
+    if tilt > TILTED:
+        source = "its normal" if given else f"its frame's z (the {spec.contact} normal)"
+        hint = "; give it normal = [0, 0, 1]" if not given and not spec.is_plane else ""
+        report.warnings.append(
+            f"effector {spec.name}: a contact at start, {source} is {math.degrees(tilt):.0f} deg from vertical: "
+            f"not flat ground{hint}"
+        )
 
 
 def _contact(spec: EffectorSpec) -> str:

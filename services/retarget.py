@@ -33,10 +33,14 @@ def retarget(name_or_path: str, log_path: str | None, solver: str, rerun_path: s
         allowed = preset.effector_names + (["object"] if preset.bimanual else [])
         parse_scenario(path.read_text(), source=path, effectors=allowed)
         robot = None if preset.bimanual else preset.robot()  # a broken model: one line, here
-        run = run_scenario(scenario, preset, solver, robot)
     except (ScenarioError, PresetError, KeyError, FileNotFoundError) as error:
         message = error.args[0] if isinstance(error, KeyError) and error.args else error
         print(f"seiko retarget: {message}", file=sys.stderr)
+        return 2
+    try:
+        run = run_scenario(scenario, preset, solver, robot)
+    except PresetError as error:  # no static equilibrium to start from
+        print(f"seiko retarget: {error}", file=sys.stderr)
         return 2
     print(f"scenario {path} on {preset.name} ({solver}), dt {scenario.dt * 1e3:.1f} ms, {scenario.duration:.1f} s")
     for line in run.summary.lines():

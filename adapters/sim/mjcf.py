@@ -8,7 +8,8 @@ compiles it, so masses, inertias and kinematics are an independent reading of th
   the world. MuJoCo's free joint ``qpos = [p (3), quat wxyz (4)]`` is the root link frame,
   like Pinocchio's free flyer (which stores the quaternion xyzw).
 - **joints**: matched by name to the Pinocchio joint order; the locked joints (the preset's, and
-  continuous joints SEIKO locks) become fixed joints at their posture value. Each actuated joint gets a position servo
+  the continuous joints SEIKO locks) become fixed joints at their posture value. Each actuated
+  joint gets a position servo
   (``kp·(q* − q) − kd·q̇``) and a motor for the feed-forward torque; MuJoCo clamps their sum to
   the URDF effort limit (``actuatorfrcrange``). Gains and rotor inertia (armature) scale with
   the effort limit (``ServoGains``).

@@ -115,3 +115,14 @@ def test_continuous_joints_locked_automatically_are_warned_about():
 def test_a_preset_whose_robot_cannot_be_built_raises_rather_than_warns():
     with pytest.raises(PresetError, match="effectors.lf_foot.frame: unknown frame 'FL_FOT'"):
         check_preset(parse_preset(BARE_SOLO12.replace('"FL_FOOT"', '"FL_FOT"')))
+
+
+def test_point_feet_without_a_normal_take_their_tilted_frame_z_and_that_is_warned_about():
+    """Solo12's foot frames are its lower legs' (46 deg from vertical standing): without
+    ``normal = [0, 0, 1]`` the feet would stand on four slopes."""
+    report = check_preset(parse_preset(BARE_SOLO12.replace("normal = [0.0, 0.0, 1.0]\n", "")))
+    tilted = [w for w in report.warnings if "deg from vertical" in w]
+    assert tilted == [
+        f"effector {foot}: a contact at start, its frame's z (the point normal) is 46 deg from vertical: not flat "
+        "ground; give it normal = [0, 0, 1]" for foot in ("lf_foot", "rf_foot", "lh_foot", "rh_foot")
+    ]

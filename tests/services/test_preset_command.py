@@ -117,3 +117,22 @@ def test_a_broken_preset_is_one_line_and_exit_2_from_check_and_retarget(tmp_path
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith(f"seiko {command}: "), done.stderr
         assert message in lines[0]
+
+
+def test_a_robot_that_cannot_stand_is_a_warning_for_check_and_one_line_for_retarget(tmp_path):
+    """Four point feet each asked at least the default 10 N cannot hold Solo12's 24.5 N."""
+    preset = tmp_path / "solo12.toml"
+    preset.write_text('name = "solo12"\n[model]\n'
+                      'urdf = "package://example-robot-data/robots/solo_description/robots/solo12.urdf"\n'
+                      'srdf = "package://example-robot-data/robots/solo_description/srdf/solo.srdf"\n'
+                      'posture = "standing"\n[effector_defaults]\ncontact = "point"\nenabled = true\nnormal = [0.0, 0.0, 1.0]\n'
+                      + "".join(f'[effectors.{name}]\nframe = "{frame}"\n' for name, frame in
+                                (("lf_foot", "FL_FOOT"), ("rf_foot", "FR_FOOT"), ("lh_foot", "HL_FOOT"), ("rh_foot", "HR_FOOT"))))
+    check = seiko("preset", "check", str(preset))
+    assert check.returncode == 0 and "warning: no static equilibrium in the default posture" in check.stdout
+    scenario = tmp_path / "stand.toml"
+    scenario.write_text('robot = "solo12.toml"\nduration = 0.1\n')
+    done = seiko("retarget", str(scenario))
+    assert done.returncode == 2 and done.stderr.strip().splitlines() == [
+        f"seiko retarget: {preset}: cannot start in the default posture: static inverse dynamics failed: infeasible"
+    ]
