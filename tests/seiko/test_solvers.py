@@ -57,6 +57,16 @@ def test_warm_restarts_reuse_the_active_set():
     assert second.ok and second.iterations <= first.iterations
 
 
+def test_a_problem_with_bounds_only_is_solved_again_and_again():
+    """A fixed-base robot's QP once the row screening leaves every inequality out: no rows at all."""
+    solver, n = DaqpSolver(), 4
+    for step in range(3):
+        problem = QPProblem(np.eye(n), np.full(n, 1.0 + step), np.zeros((0, n)), np.zeros(0), np.zeros((0, n)),
+                            np.zeros(0), np.zeros(0), np.full(n, -1.5), np.full(n, 1.5))
+        solution = solver.solve(problem)
+        assert solution.ok and np.allclose(solution.x, -min(1.0 + step, 1.5))
+
+
 @pytest.mark.parametrize("name", ["daqp", "piqp"])
 def test_an_infeasible_problem_is_reported_not_raised(name):
     solution = make_solver(name).solve(random_problem(2, infeasible=True))
