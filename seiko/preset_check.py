@@ -28,6 +28,7 @@ Errors that prevent building the robot are not warnings: they raise ``PresetErro
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import coal  # Pinocchio's collision library, installed with it
@@ -161,18 +162,18 @@ def _effectors(report: PresetReport, preset: Preset, robot: Robot) -> None:
     add = report.summary.append
     add(f"  effectors (distance from the frame to the robot's {measured_to})")
     for spec in preset.effectors:
-        frame = model.frames[robot.frame_id(spec.frame)]
-        position = data.oMf[robot.frame_id(spec.frame)].translation
-        gap = distance(position)
-        add(f"    {spec.name}: frame {spec.frame} on joint {model.names[frame.parentJoint]}, {_contact(spec)}, "
-            f"{gap * 1e3:.0f} mm from the robot")
+        frame_id = robot.frame_id(spec.frame)
+        placement = data.oMf[frame_id]
+        gap = distance(placement.translation)
+        add(f"    {spec.name}: frame {spec.frame} on joint {model.names[model.frames[frame_id].parentJoint]}, "
+            f"{_contact(spec)}, {gap * 1e3:.0f} mm from the robot")
         if gap > FAR_FROM_ROBOT:
             report.warnings.append(
                 f"effector {spec.name}: frame {spec.frame} is {gap:.2f} m from the robot's {measured_to}: "
                 "a contact there touches nothing of the robot (a wrong frame or offset?)"
             )
         if spec.enabled and robot.floating_base:
-            _tilt_warning(report, spec, data.oMf[robot.frame_id(spec.frame)].rotation[:, 2])
+            _tilt_warning(report, spec, placement.rotation[:, 2])
 
 
 def _tilt_warning(report: PresetReport, spec: EffectorSpec, frame_z: np.ndarray) -> None:
@@ -203,7 +204,7 @@ def _contact(spec: EffectorSpec) -> str:
             f"{spec.force_rate:g} N/s, {state}")
 
 
-def _distance_to_robot(robot: Robot, data: pin.Data):
+def _distance_to_robot(robot: Robot, data: pin.Data) -> tuple[Callable[[np.ndarray], float], str]:
     """A function point (world) → its distance (m) to the robot in the default posture, and what
     it measures to: the collision geometry, or the link origins when there is none to load."""
     try:
