@@ -1,6 +1,7 @@
 """Minimum-time bang-bang trajectory and the filters built on it."""
 
 import math
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -105,7 +106,9 @@ def test_trajectory_duration_is_minimal(p0, f0, p1, f1, lim):
     d = p1 - p0
     T = TrajectoryBangBangAcc(p0, v0, p1, v1, vmax, amax).duration
     assert reachable(T, d, v0, v1, vmax, amax, tol=1e-7)
-    shorter_durations = np.linspace(0.0, T * (1.0 - 1e-3), 200)[1:] if T > 0.0 else []
+    # Below the smallest normal float, rounding is absolute: T·(1 − 1e-3) may round back to T,
+    # and reachable() itself is no longer exact. Subnormal durations are checked as reachable only.
+    shorter_durations = np.linspace(0.0, T * (1.0 - 1e-3), 200)[1:] if T >= sys.float_info.min else []
     for shorter in shorter_durations:
         assert not reachable(shorter, d, v0, v1, vmax, amax, tol=0.0), shorter
 
