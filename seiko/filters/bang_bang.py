@@ -27,6 +27,7 @@ specialised to ``v1 = 0``; the tests check it against ``TrajectoryBangBangAcc``.
 from __future__ import annotations
 
 import math
+import sys
 from bisect import bisect_right
 
 import numpy as np
@@ -47,7 +48,8 @@ def _plan(d: float, v0: float, v1: float, max_vel: float, max_acc: float):
     d_direct = 0.5 * (v0 + v1) * abs(v1 - v0) / max_acc
     # The minimum time jumps at d = d_direct when v0 and v1 have the same sign (just short of
     # it, the move needs a detour through the opposite velocity): within rounding, go direct.
-    if abs(d - d_direct) <= 1e-12 * max(abs(d), abs(d_direct)):
+    # Below the smallest normal float rounding is absolute, not relative: hence the floor.
+    if abs(d - d_direct) <= max(1e-12 * max(abs(d), abs(d_direct)), sys.float_info.min):
         s = 1.0 if v1 >= v0 else -1.0
         w0, w1 = s * v0, s * v1
         w_peak = w1

@@ -297,3 +297,10 @@ def test_rounding_never_forces_a_detour():
     traj = TrajectoryBangBangAcc(0.0, 0.5, 0.08, 0.3, 1.0, 1.0)
     assert traj.duration == pytest.approx(0.2)
     assert min(traj.velocity(t) for t in np.linspace(0.0, 0.2, 101)) == pytest.approx(0.3)
+
+
+def test_a_direct_distance_lost_to_underflow_never_forces_a_detour():
+    """v1²/2 underflows to a subnormal for v1 = 2.5e-161: d = 0 is the direct move, within
+    rounding; a detour through negative velocity would take 2.4 times longer."""
+    traj = TrajectoryBangBangAcc(0.0, 0.0, 0.0, 2.5e-161, 0.125, 1.0)
+    assert traj.duration == pytest.approx(2.5e-161, rel=1e-12)
