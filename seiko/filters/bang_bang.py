@@ -29,9 +29,12 @@ from __future__ import annotations
 import math
 import sys
 from bisect import bisect_right
+from collections.abc import Sequence
 
 import numpy as np
-import pinocchio as pin
+
+from seiko.filters import quaternion
+from seiko.filters.quaternion import Quaternion
 
 
 def _check_limits(max_vel: float, max_acc: float) -> None:
@@ -70,17 +73,26 @@ def _step(p: float, v: float, goal: float, max_vel: float, max_acc: float, dt: f
     """One filter step of one component: plan (p, clamp(v)) → (goal, 0) and advance by ``dt``.
 
     This is ``_plan`` specialised to ``v1 = 0`` (which has no detour case) and evaluated at
-    ``dt``, inlined since it runs six times per effector and cycle.
+    ``dt``, inlined since it runs six times per effector and cycle. Comparisons stand in for
+    ``min``, ``max`` and ``abs``: a builtin call costs more than the arithmetic of a phase.
     """
-    v = min(max(v, -max_vel), max_vel)
+    if v > max_vel:
+        v = max_vel
+    elif v < -max_vel:
+        v = -max_vel
     d = goal - p
-    s = 1.0 if d >= 0.5 * v * abs(v) / max_acc else -1.0
+    s = 1.0 if d >= 0.5 * v * (v if v >= 0.0 else -v) / max_acc else -1.0
     w0 = s * v
-    w_peak = max(math.sqrt(max(max_acc * s * d + 0.5 * w0 * w0, 0.0)), w0, 0.0)
+    peak_sq = max_acc * s * d + 0.5 * w0 * w0
+    w_peak = math.sqrt(peak_sq) if peak_sq > 0.0 else 0.0
+    if w0 > w_peak:
+        w_peak = w0
     t_cruise = 0.0
     if w_peak > max_vel:
         w_peak = max_vel
-        t_cruise = max(s * d - (max_vel * max_vel - 0.5 * w0 * w0) / max_acc, 0.0) / max_vel
+        cruise = s * d - (max_vel * max_vel - 0.5 * w0 * w0) / max_acc
+        if cruise > 0.0:
+            t_cruise = cruise / max_vel
     a = s * max_acc
     t1 = (w_peak - w0) / max_acc
     if dt < t1:
@@ -88,10 +100,11 @@ def _step(p: float, v: float, goal: float, max_vel: float, max_acc: float, dt: f
     vp = s * w_peak
     p += 0.5 * (v + vp) * t1
     dt -= t1
-    if dt < t_cruise:
-        return p + vp * dt, vp
-    p += vp * t_cruise
-    dt -= t_cruise
+    if t_cruise > 0.0:
+        if dt < t_cruise:
+            return p + vp * dt, vp
+        p += vp * t_cruise
+        dt -= t_cruise
     if dt < w_peak / max_acc:
         return p + dt * (vp - 0.5 * a * dt), vp - a * dt
     return goal, 0.0
@@ -192,16 +205,18 @@ class FilterBangBangAcc(_Limits):
         (p_i, v_i) ← TrajectoryBangBangAcc(p_i, v_i, u_i, 0, v_max, a_max) evaluated at dt
 
     Before the first input (or after ``reset()``) the first input becomes the state, at rest.
+    ``update_floats`` is the same on a sequence of floats, for callers that keep their values as
+    floats (FilterPoseCommand).
     """
 
     def __init__(self, max_vel: float, max_acc: float, value=None) -> None:
         super().__init__(max_vel, max_acc)
-        self._pos: list[float] | None = None
-        self._vel: list[float] = []
+        self._pos: tuple[float, ...] | None = None
+        self._vel: tuple[float, ...] = ()
         self._scalar = False
         self.reset(value)
 
-    def _out(self, values: list[float]):
+    def _out(self, values: tuple[float, ...]):
         return values[0] if self._scalar else np.array(values)
 
     @property
@@ -220,23 +235,42 @@ class FilterBangBangAcc(_Limits):
             self._pos = None
             return
         self._scalar = np.ndim(value) == 0
-        self._pos = [float(x) for x in np.ravel(value)]
-        self._vel = [0.0] * len(self._pos)
+        self._pos = tuple(np.ravel(np.asarray(value, dtype=float)).tolist())
+        self._vel = (0.0,) * len(self._pos)
 
     def update(self, target, dt: float):
         """Advance the state by ``dt`` (≤ 0 means no time elapsed) towards ``target``; return it."""
         if self._pos is None:
             self.reset(target)
-        goals = np.ravel(target).tolist()
-        dt = max(dt, 0.0)
+        goals = (float(target),) if self._scalar else np.ravel(target).tolist()
+        return self._out(self.update_floats(goals, dt))
+
+    def update_floats(self, goals: Sequence[float], dt: float) -> tuple[float, ...]:
+        """``update`` towards the components ``goals``; returns the new position state."""
+        if self._pos is None:
+            self._pos = tuple(goals)
+            self._vel = (0.0,) * len(self._pos)
+        if dt < 0.0:
+            dt = 0.0
         vmax, amax = self._max_vel, self._max_acc
+        if len(self._pos) == 3:
+            # Unrolled for the positions of pose commands: the loop costs as much as a step.
+            # (Unpacking raises the ValueError for a number of goals other than 3.)
+            (p0, p1, p2), (v0, v1, v2), (g0, g1, g2) = self._pos, self._vel, goals
+            p0, v0 = _step(p0, v0, g0, vmax, amax, dt)
+            p1, v1 = _step(p1, v1, g1, vmax, amax, dt)
+            p2, v2 = _step(p2, v2, g2, vmax, amax, dt)
+            self._pos, self._vel = (p0, p1, p2), (v0, v1, v2)
+            return self._pos
+        if len(goals) != len(self._pos):
+            raise ValueError(f"{len(goals)} goals for a state of {len(self._pos)} components")
         pos, vel = [], []
-        for p, v, goal in zip(self._pos, self._vel, goals, strict=True):
+        for p, v, goal in zip(self._pos, self._vel, goals):
             p, v = _step(p, v, goal, vmax, amax, dt)
             pos.append(p)
             vel.append(v)
-        self._pos, self._vel = pos, vel
-        return self._out(pos)
+        self._pos, self._vel = tuple(pos), tuple(vel)
+        return self._pos
 
 
 class FilterBangBangAccRotation(_Limits):
@@ -249,18 +283,20 @@ class FilterBangBangAccRotation(_Limits):
         R ← exp3(δ) R
 
     The limits apply per world axis, so ``|ω|`` may reach ``√3·v_max`` along a diagonal.
+    ``R`` is kept as a unit quaternion (``seiko.filters.quaternion``), renormalized each step;
+    ``update_quaternion`` is ``update`` on quaternion tuples.
     """
 
     def __init__(self, max_vel: float, max_acc: float, rotation: np.ndarray | None = None) -> None:
         super().__init__(max_vel, max_acc)
-        self._rot: np.ndarray | None = None
-        self._omega = [0.0, 0.0, 0.0]
+        self._quat: Quaternion | None = None
+        self._omega = (0.0, 0.0, 0.0)
         self.reset(rotation)
 
     @property
     def value(self) -> np.ndarray | None:
-        """Filtered rotation matrix (a copy), or None before the first input."""
-        return None if self._rot is None else self._rot.copy()
+        """Filtered rotation matrix (a new array), or None before the first input."""
+        return None if self._quat is None else quaternion.to_matrix(self._quat)
 
     @property
     def velocity(self) -> np.ndarray:
@@ -269,21 +305,26 @@ class FilterBangBangAccRotation(_Limits):
 
     def reset(self, rotation: np.ndarray | None = None) -> None:
         """Set the state to ``rotation`` at rest; with None, the next input becomes the state."""
-        self._rot = None if rotation is None else np.array(rotation, dtype=float)
-        self._omega = [0.0, 0.0, 0.0]
+        self._quat = None if rotation is None else quaternion.from_array(rotation)
+        self._omega = (0.0, 0.0, 0.0)
 
     def update(self, target: np.ndarray, dt: float) -> np.ndarray:
-        """Advance the state by ``dt`` towards the rotation matrix ``target``; return a copy."""
-        if self._rot is None:
-            self.reset(target)
-        remaining = pin.log3(np.asarray(target, dtype=float) @ self._rot.T).tolist()
-        dt = max(dt, 0.0)
+        """Advance the state by ``dt`` towards the rotation matrix ``target``; return it (a new array)."""
+        goal = quaternion.from_array(target)
+        return quaternion.to_matrix(self.update_quaternion(goal, dt))
+
+    def update_quaternion(self, target: Quaternion, dt: float) -> Quaternion:
+        """``update`` towards the quaternion ``target``; returns the new state as a quaternion."""
+        if self._quat is None:
+            self._quat = target
+        ux, uy, uz = quaternion.offset(target, self._quat)
+        if dt < 0.0:
+            dt = 0.0
         vmax, amax = self._max_vel, self._max_acc
-        step, omega = [], []
-        for w, goal in zip(self._omega, remaining):
-            d, w = _step(0.0, w, goal, vmax, amax, dt)
-            step.append(d)
-            omega.append(w)
-        self._omega = omega
-        self._rot = pin.exp3(np.array(step)) @ self._rot
-        return self._rot.copy()
+        wx, wy, wz = self._omega
+        dx, wx = _step(0.0, wx, ux, vmax, amax, dt)
+        dy, wy = _step(0.0, wy, uy, vmax, amax, dt)
+        dz, wz = _step(0.0, wz, uz, vmax, amax, dt)
+        self._omega = (wx, wy, wz)
+        self._quat = quaternion.moved(self._quat, (dx, dy, dz))
+        return self._quat

@@ -1,19 +1,27 @@
 """Norm clamps, sphere clamps and the norm deadband (seiko_algorithm.md §6.2, §6.6, §10.1).
 
-Rotations are 3x3 matrices. The distance between two orientations ``R`` and ``C`` is the norm of
-the WORLD-frame rotation vector ``log3(R Cᵀ)`` (the rotation that carries ``C`` onto ``R``,
-expressed in the world frame), and an orientation update by a world rotation vector ``δ`` is
-``exp3(δ) R``.
+Rotations are 3x3 matrices (and the points of the sphere clamps 3-vectors). The distance
+between two orientations ``R`` and ``C`` is the norm of the WORLD-frame rotation vector
+``log3(R Cᵀ)`` (the rotation that carries ``C`` onto ``R``, expressed in the world frame), and
+an orientation update by a world rotation vector ``δ`` is ``exp3(δ) R``.
 
-All functions are pure: they return new arrays and never modify their arguments.
+All functions on arrays are pure: they return new arrays and never modify their arguments.
+The sphere clamps also come in a float form with the same rules, for the 2 ms path of
+``FilterPoseCommand`` (``*_into_sphere``: 3-vectors as float sequences, orientations as
+quaternion tuples, with ``quaternion.offset`` and ``quaternion.moved`` as the offset and the
+update above); the array forms convert and call them. A float form returns ``point`` itself
+when it does not move, so that the array form returns an exact copy.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
-import pinocchio as pin
+
+from seiko.filters import quaternion
+from seiko.filters.quaternion import Quaternion
 
 # Below this update norm the update direction is numerically meaningless: leave the point alone.
 MIN_UPDATE_NORM = 1e-6
@@ -50,16 +58,8 @@ def deadband_norm(v: np.ndarray, width: float) -> np.ndarray:
     return v * ((n - width) / n)
 
 
-def _sphere_update_length(offset: np.ndarray, radius: float, unit: np.ndarray, length: float) -> float | None:
-    """Signed step along ``unit`` from ``center + offset``, or None when the line misses the sphere.
-
-    Solves ``|offset + ℓ·unit| = radius`` and keeps the larger root ℓ, capped at ``length``.
-    """
-    b = float(unit.dot(offset))
-    discriminant = b * b - (float(offset.dot(offset)) - radius * radius)
-    if discriminant < 0.0:
-        return None
-    return min(length, -b + math.sqrt(discriminant))
+def _floats(v) -> list[float]:
+    return np.asarray(v, dtype=float).tolist()
 
 
 def clamp_position_update_into_sphere(
@@ -76,17 +76,10 @@ def clamp_position_update_into_sphere(
       point is pulled BACK along the line onto the nearest point of the sphere on that line;
     - the line misses the sphere, or ``|δ| < 1e-6``: the point is returned unchanged.
     """
-    center = np.asarray(center, dtype=float)
     point = np.array(point, dtype=float)
-    delta = np.asarray(delta, dtype=float)
-    n = _norm(delta)
-    if n < MIN_UPDATE_NORM:
-        return point
-    unit = delta / n
-    length = _sphere_update_length(point - center, radius, unit, n)
-    if length is None:
-        return point
-    return point + length * unit
+    start = point.tolist()
+    result = position_update_into_sphere(_floats(center), radius, start, _floats(delta))
+    return point if result is start else np.array(result)
 
 
 def clamp_orientation_update_into_sphere(
@@ -100,37 +93,98 @@ def clamp_orientation_update_into_sphere(
     SO(3) is positively curved, so ``|log3(exp3(a) exp3(w))| ≤ |a + w|`` (Rauch comparison;
     equality when ``a ∥ w``): an update from inside still ends inside the sphere.
     """
-    center = np.asarray(center, dtype=float)
     point = np.array(point, dtype=float)
-    delta = np.asarray(delta, dtype=float)
-    n = _norm(delta)
-    if n < MIN_UPDATE_NORM:
-        return point
-    unit = delta / n
-    length = _sphere_update_length(pin.log3(point @ center.T), radius, unit, n)
-    if length is None:
-        return point
-    return pin.exp3(length * unit) @ point
+    start = quaternion.from_matrix(point.tolist())
+    center_q = quaternion.from_array(center)
+    result = orientation_update_into_sphere(center_q, radius, start, _floats(delta))
+    return point if result is start else quaternion.to_matrix(result)
 
 
 def clamp_position_into_sphere(center: np.ndarray, radius: float, point: np.ndarray) -> np.ndarray:
     """Radial projection onto the ball: ``center + radius·unit(point − center)`` if outside."""
-    center = np.asarray(center, dtype=float)
     point = np.array(point, dtype=float)
-    offset = point - center
-    n = _norm(offset)
-    if n <= radius:
-        return point
-    return center + offset * (radius / n)
+    start = point.tolist()
+    result = position_into_sphere(_floats(center), radius, start)
+    return point if result is start else np.array(result)
 
 
 def clamp_orientation_into_sphere(center: np.ndarray, radius: float, point: np.ndarray) -> np.ndarray:
     """Geodesic projection onto the ball: ``exp3(radius·unit(w)) · center`` if ``|w| > radius``,
     with ``w = log3(point · centerᵀ)``."""
-    center = np.asarray(center, dtype=float)
     point = np.array(point, dtype=float)
-    w = pin.log3(point @ center.T)
-    n = _norm(w)
+    start = quaternion.from_matrix(point.tolist())
+    result = orientation_into_sphere(quaternion.from_array(center), radius, start)
+    return point if result is start else quaternion.to_matrix(result)
+
+
+# --- float forms (FilterPoseCommand's 2 ms path) ---------------------------------------------
+
+
+def _sphere_update_length(
+    ox: float, oy: float, oz: float, radius: float, ux: float, uy: float, uz: float, length: float
+) -> float | None:
+    """Signed step along ``u`` from ``center + o``, or None when the line misses the sphere.
+
+    Solves ``|o + ℓ·u| = radius`` and keeps the larger root ℓ, capped at ``length``.
+    """
+    b = ux * ox + uy * oy + uz * oz
+    discriminant = b * b - ((ox * ox + oy * oy + oz * oz) - radius * radius)
+    if discriminant < 0.0:
+        return None
+    root = -b + math.sqrt(discriminant)
+    return root if root < length else length
+
+
+def position_update_into_sphere(
+    center: Sequence[float], radius: float, point: Sequence[float], delta: Sequence[float]
+) -> Sequence[float]:
+    """``clamp_position_update_into_sphere`` on float 3-vectors; ``point`` itself if unchanged."""
+    dx, dy, dz = delta
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if n < MIN_UPDATE_NORM:
+        return point
+    ux, uy, uz = dx / n, dy / n, dz / n
+    px, py, pz = point
+    cx, cy, cz = center
+    length = _sphere_update_length(px - cx, py - cy, pz - cz, radius, ux, uy, uz, n)
+    if length is None:
+        return point
+    return (px + length * ux, py + length * uy, pz + length * uz)
+
+
+def orientation_update_into_sphere(
+    center: Quaternion, radius: float, point: Quaternion, delta: Sequence[float]
+) -> Quaternion:
+    """``clamp_orientation_update_into_sphere`` on quaternions; ``point`` itself if unchanged."""
+    dx, dy, dz = delta
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if n < MIN_UPDATE_NORM:
+        return point
+    ux, uy, uz = dx / n, dy / n, dz / n
+    wx, wy, wz = quaternion.offset(point, center)
+    length = _sphere_update_length(wx, wy, wz, radius, ux, uy, uz, n)
+    if length is None:
+        return point
+    return quaternion.moved(point, (length * ux, length * uy, length * uz))
+
+
+def position_into_sphere(center: Sequence[float], radius: float, point: Sequence[float]) -> Sequence[float]:
+    """``clamp_position_into_sphere`` on float 3-vectors; ``point`` itself if inside."""
+    px, py, pz = point
+    cx, cy, cz = center
+    ox, oy, oz = px - cx, py - cy, pz - cz
+    n = math.sqrt(ox * ox + oy * oy + oz * oz)
     if n <= radius:
         return point
-    return pin.exp3(w * (radius / n)) @ center
+    scale = radius / n
+    return (cx + ox * scale, cy + oy * scale, cz + oz * scale)
+
+
+def orientation_into_sphere(center: Quaternion, radius: float, point: Quaternion) -> Quaternion:
+    """``clamp_orientation_into_sphere`` on quaternions; ``point`` itself if inside."""
+    wx, wy, wz = quaternion.offset(point, center)
+    n = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if n <= radius:
+        return point
+    scale = radius / n
+    return quaternion.moved(center, (wx * scale, wy * scale, wz * scale))

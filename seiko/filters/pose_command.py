@@ -6,28 +6,38 @@ bang-bang), so an SE3 object would only add construction cost on a 2 ms path.
 
 Orientation offsets are WORLD-frame rotation vectors: ``log3(R_a R_bᵀ)`` carries ``R_b`` onto
 ``R_a`` and an update by ``δ`` is ``exp3(δ) R``.
+
+Inside ``FilterPoseCommand.update`` the poses are floats: positions as float 3-vectors and
+rotations as quaternion tuples (``seiko.filters.quaternion``), converted from the arguments on
+entry and to new arrays on return. Each numpy operation on a 3-vector or a 3x3 matrix costs
+about a microsecond of call overhead, the float arithmetic a fraction of that: an update takes
+10–13 µs on the 2-core build machine, against 22–40 µs with numpy and pinocchio.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from seiko.filters import quaternion
 from seiko.filters.bang_bang import FilterBangBangAcc, FilterBangBangAccRotation
 from seiko.filters.clamp import (
-    clamp_orientation_into_sphere,
-    clamp_orientation_update_into_sphere,
-    clamp_position_into_sphere,
-    clamp_position_update_into_sphere,
+    orientation_into_sphere,
+    orientation_update_into_sphere,
+    position_into_sphere,
+    position_update_into_sphere,
 )
 from seiko.filters.lowpass import LowPass, LowPassRotation
+from seiko.filters.quaternion import Quaternion, Vector3
 
 _ZERO = np.zeros(3)
 _ZERO.flags.writeable = False
 _IDENTITY = np.eye(3)
 _IDENTITY.flags.writeable = False
+_FLOAT64 = np.dtype(np.float64)
 
 
 def yaw_split(rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -55,42 +65,70 @@ class PoseCommandProcessing:
 
     i.e. the world displacement since the press, expressed in a frame aligned with the
     operator's heading at the press (so that "forward" on the tracker is "forward" for the robot
-    whatever way the operator faces).
+    whatever way the operator faces). ``update_floats`` is ``update`` on floats (the rotation
+    product on quaternions), for FilterPoseCommand.
     """
 
     def __init__(self, scaling_lin: float = 1.0) -> None:
         self.scaling_lin = float(scaling_lin)
         self.is_integrating = False
-        self.position = _ZERO
-        self.rotation = _IDENTITY
-        self._offset_p = _ZERO
-        self._offset_R = _IDENTITY
-        self._yaw_T = _IDENTITY
-        self._rp_T = _IDENTITY
+        self._position: Vector3 = (0.0, 0.0, 0.0)
+        self._rotation: Quaternion = quaternion.IDENTITY
+        self._offset_p: Sequence[float] = (0.0, 0.0, 0.0)
+        self._offset_rows: Sequence[Sequence[float]] = _IDENTITY.tolist()
+        self._yaw_cos, self._yaw_sin = 1.0, 0.0
+        self._yaw_T: Quaternion = quaternion.IDENTITY
+        self._rp_T: Quaternion = quaternion.IDENTITY
+
+    @property
+    def position(self) -> np.ndarray:
+        """The last displacement's position (a new array)."""
+        return np.array(self._position)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """The last displacement's rotation (a new array)."""
+        return quaternion.to_matrix(self._rotation)
 
     def reset(self, raw_p: np.ndarray, raw_R: np.ndarray) -> None:
         """Take ``(raw_p, raw_R)`` as the offset, with the clutch released."""
-        self._offset_p = np.array(raw_p, dtype=float)
-        self._offset_R = np.array(raw_R, dtype=float)
+        self._release(np.asarray(raw_p, dtype=float).tolist(), np.asarray(raw_R, dtype=float).tolist())
+
+    def _release(self, raw_p: Sequence[float], raw_rows: Sequence[Sequence[float]]) -> None:
+        self._offset_p, self._offset_rows = raw_p, raw_rows
         self.is_integrating = False
-        self.position = _ZERO
-        self.rotation = _IDENTITY
+        self._position = (0.0, 0.0, 0.0)
+        self._rotation = quaternion.IDENTITY
 
     def update(self, is_clutch: bool, raw_p: np.ndarray, raw_R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the displacement ``(position, rotation)``; both are read-only arrays."""
+        """Return the displacement ``(position, rotation)`` as new arrays."""
+        self.update_floats(is_clutch, np.asarray(raw_p, dtype=float).tolist(), np.asarray(raw_R, dtype=float).tolist())
+        return self.position, self.rotation
+
+    def update_floats(
+        self, is_clutch: bool, raw_p: Sequence[float], raw_rows: Sequence[Sequence[float]]
+    ) -> tuple[Vector3, Quaternion]:
+        """``update`` on floats, the raw rotation as rows (e.g. ``R.tolist()``); returns the
+        displacement as ``(position, quaternion)``. While released the arguments become the
+        offset (they are kept, not copied)."""
         if not is_clutch:
-            self.reset(raw_p, raw_R)
-            return self.position, self.rotation
+            self._release(raw_p, raw_rows)
+            return self._position, self._rotation
         if not self.is_integrating:
             # The offset is frozen from the press on, so split it once per press.
-            r_yaw, r_rp = yaw_split(self._offset_R)
-            self._yaw_T, self._rp_T = r_yaw.T, r_rp.T
-        self.position = self._yaw_T @ (self.scaling_lin * (np.asarray(raw_p, dtype=float) - self._offset_p))
-        self.rotation = self._yaw_T @ np.asarray(raw_R, dtype=float) @ self._rp_T
-        self.position.flags.writeable = False
-        self.rotation.flags.writeable = False
+            r_yaw, r_rp = yaw_split(np.array(self._offset_rows))
+            self._yaw_cos, self._yaw_sin = float(r_yaw[0, 0]), float(r_yaw[1, 0])
+            self._yaw_T = quaternion.from_array(r_yaw.T)
+            self._rp_T = quaternion.from_array(r_rp.T)
+        (px, py, pz), (ox, oy, oz) = raw_p, self._offset_p
+        scaling, c, s = self.scaling_lin, self._yaw_cos, self._yaw_sin
+        dx, dy, dz = scaling * (px - ox), scaling * (py - oy), scaling * (pz - oz)
+        # R_yawᵀ = [[c, s, 0], [−s, c, 0], [0, 0, 1]]
+        self._position = (c * dx + s * dy, c * dy - s * dx, dz)
+        raw_q = quaternion.from_matrix(raw_rows)
+        self._rotation = quaternion.multiply(quaternion.multiply(self._yaw_T, raw_q), self._rp_T)
         self.is_integrating = True
-        return self.position, self.rotation
+        return self._position, self._rotation
 
 
 @dataclass(frozen=True)
@@ -186,12 +224,12 @@ class FilterPoseCommand:
     @property
     def anchor(self) -> tuple[np.ndarray, np.ndarray]:
         """The anchor pose (the target without the clutch displacement)."""
-        return self._anchor_p.copy(), self._anchor_R.copy()
+        return np.array(self._anchor_p), quaternion.to_matrix(self._anchor_q)
 
     @property
     def target(self) -> tuple[np.ndarray, np.ndarray]:
         """The unfiltered target pose (before lowpass and bang-bang)."""
-        return self._target_p.copy(), self._target_R.copy()
+        return np.array(self._target_p), quaternion.to_matrix(self._target_q)
 
     @property
     def value(self) -> tuple[np.ndarray, np.ndarray]:
@@ -212,8 +250,8 @@ class FilterPoseCommand:
         """
         position = np.array(position, dtype=float)
         rotation = np.array(rotation, dtype=float)
-        self._anchor_p = self._target_p = position
-        self._anchor_R = self._target_R = rotation
+        self._anchor_p = self._target_p = position.tolist()
+        self._anchor_q = self._target_q = quaternion.from_matrix(rotation.tolist())
         self._processing_started = False
         self._processing.is_integrating = False
         self._lowpass_p.reset(position)
@@ -239,45 +277,72 @@ class FilterPoseCommand:
         is the current effector pose of the SEIKO model.
         """
         params = self._params
-        center_p = np.asarray(center_p, dtype=float)
-        center_R = np.asarray(center_R, dtype=float)
+        center_p = _floats(center_p)
+        center_rows = _floats(center_R)
+        center_q = quaternion.from_matrix(center_rows)
         if params.use_raw_vr_pose:
-            self._update_relative(dt, is_clutch, raw_p, raw_R, v_lin, v_ang, center_p, center_R)
+            self._update_relative(
+                dt, is_clutch, _floats(raw_p), _floats(raw_R), _floats(v_lin), _floats(v_ang),
+                center_p, center_rows, center_q,
+            )
         else:
-            self._anchor_p = clamp_position_into_sphere(center_p, params.clamp_radius_lin, raw_p)
-            self._anchor_R = clamp_orientation_into_sphere(center_R, params.clamp_radius_ang, raw_R)
-            self._target_p, self._target_R = self._anchor_p, self._anchor_R
+            raw_q = quaternion.from_matrix(_floats(raw_R))
+            self._anchor_p = position_into_sphere(center_p, params.clamp_radius_lin, _floats(raw_p))
+            self._anchor_q = orientation_into_sphere(center_q, params.clamp_radius_ang, raw_q)
+            self._target_p, self._target_q = self._anchor_p, self._anchor_q
             # A later switch to relative mode then starts from this target, clutch released.
             self._processing_started = False
             self._processing.is_integrating = False
-        position = self._bang_bang_p.update(self._lowpass_p.update(self._target_p, dt), dt)
-        rotation = self._bang_bang_R.update(self._lowpass_R.update(self._target_R, dt), dt)
-        return position, rotation
+        position = self._bang_bang_p.update_floats(self._lowpass_p.update_floats(self._target_p, dt), dt)
+        rotation = self._bang_bang_R.update_quaternion(self._lowpass_R.update_quaternion(self._target_q, dt), dt)
+        return np.array(position), quaternion.to_matrix(rotation)
 
-    def _update_relative(self, dt, is_clutch, raw_p, raw_R, v_lin, v_ang, center_p, center_R) -> None:
+    def _update_relative(
+        self,
+        dt: float,
+        is_clutch: bool,
+        raw_p: list[float],
+        raw_rows: list[list[float]],
+        v_lin: list[float],
+        v_ang: list[float],
+        center_p: list[float],
+        center_rows: list[list[float]],
+        center_q: Quaternion,
+    ) -> None:
         params = self._params
         processing = self._processing
         if not self._processing_started:
-            processing.reset(raw_p, raw_R)
+            processing.reset(raw_p, raw_rows)
             self._processing_started = True
         if not is_clutch and processing.is_integrating:
-            self._anchor_p = clamp_position_into_sphere(center_p, params.clamp_radius_lin, self._target_p)
-            self._anchor_R = clamp_orientation_into_sphere(center_R, params.clamp_radius_ang, self._target_R)
-        pos_c, rot_c = processing.update(is_clutch, raw_p, raw_R)
-        delta_lin = dt * np.asarray(v_lin, dtype=float)
-        delta_ang = dt * np.asarray(v_ang, dtype=float)
+            self._anchor_p = position_into_sphere(center_p, params.clamp_radius_lin, self._target_p)
+            self._anchor_q = orientation_into_sphere(center_q, params.clamp_radius_ang, self._target_q)
+        pos_c, rot_c = processing.update_floats(is_clutch, raw_p, raw_rows)
+        (vx, vy, vz), (wx, wy, wz) = v_lin, v_ang
+        delta_lin = (dt * vx, dt * vy, dt * vz)
+        delta_ang = (dt * wx, dt * wy, dt * wz)
         if params.is_local_frame:
-            delta_lin = center_R @ delta_lin
-            delta_ang = center_R @ delta_ang
-        self._anchor_p = clamp_position_update_into_sphere(
-            center_p, params.clamp_radius_lin, self._anchor_p, delta_lin
-        )
-        self._anchor_R = clamp_orientation_update_into_sphere(
-            center_R, params.clamp_radius_ang, self._anchor_R, delta_ang
-        )
+            delta_lin = _rotate(center_rows, delta_lin)
+            delta_ang = _rotate(center_rows, delta_ang)
+        self._anchor_p = position_update_into_sphere(center_p, params.clamp_radius_lin, self._anchor_p, delta_lin)
+        self._anchor_q = orientation_update_into_sphere(center_q, params.clamp_radius_ang, self._anchor_q, delta_ang)
         if params.is_local_frame:
-            self._target_p = self._anchor_p + center_R @ pos_c
-            self._target_R = self._anchor_R @ rot_c
+            pos_c = _rotate(center_rows, pos_c)
+            self._target_q = quaternion.multiply(self._anchor_q, rot_c)
         else:
-            self._target_p = self._anchor_p + pos_c
-            self._target_R = rot_c @ self._anchor_R
+            self._target_q = quaternion.multiply(rot_c, self._anchor_q)
+        (ax, ay, az), (px, py, pz) = self._anchor_p, pos_c
+        self._target_p = (ax + px, ay + py, az + pz)
+
+
+def _floats(x) -> list:
+    """The components of an array-like as (nested) lists of floats, e.g. a matrix as its rows."""
+    # tolist() alone on what is almost always a float64 array: asarray costs as much again.
+    return x.tolist() if type(x) is np.ndarray and x.dtype is _FLOAT64 else np.asarray(x, dtype=float).tolist()
+
+
+def _rotate(rows: Sequence[Sequence[float]], v: Sequence[float]) -> Vector3:
+    """The matrix-vector product ``R v``, with ``R`` given by its rows."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rows
+    x, y, z = v
+    return (r00 * x + r01 * y + r02 * z, r10 * x + r11 * y + r12 * z, r20 * x + r21 * y + r22 * z)

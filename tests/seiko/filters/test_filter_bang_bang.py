@@ -239,6 +239,13 @@ def test_filter_initializes_on_first_input_and_ignores_non_positive_dt():
     assert filt.velocity.tolist() == [0.0, 0.0]
 
 
+@pytest.mark.parametrize("size", [2, 3])
+def test_a_goal_of_another_size_is_an_error(size):
+    filt = FilterBangBangAcc(1.0, 1.0, np.zeros(size))
+    with pytest.raises(ValueError):
+        filt.update(np.zeros(size + 1), 0.01)
+
+
 # --- rotation filter ----------------------------------------------------------------------------
 
 
@@ -289,6 +296,15 @@ def test_rotation_filter_single_axis_matches_the_scalar_trajectory():
     for k in range(1, 1000):
         angle = pin.log3(filt.update(target, dt))[2]
         assert angle == pytest.approx(traj.position(k * dt), abs=1e-9)
+
+
+def test_returned_rotations_are_new_arrays():
+    filt = FilterBangBangAccRotation(1.0, 3.0, np.eye(3))
+    out = filt.update(pin.exp3(np.array([0.0, 0.0, 1.0])), 0.002)
+    expected = out.copy()
+    out[:] = 0.0
+    filt.value[:] = 0.0
+    np.testing.assert_array_equal(filt.value, expected)
 
 
 def test_rounding_never_forces_a_detour():

@@ -82,3 +82,22 @@ def test_invalid_cutoff_is_rejected():
         LowPass(0.0)
     with pytest.raises(ValueError):
         LowPassRotation(-1.0)
+
+
+def test_returned_values_are_new_arrays_of_the_state_shape():
+    filt = LowPass(2.0, np.zeros((2, 3)))
+    out = filt.update(np.ones((2, 3)), 0.002)
+    assert out.shape == (2, 3)
+    out[:] = 7.0
+    filt.value[:] = 7.0
+    np.testing.assert_allclose(filt.value, 1.0 - lowpass_alpha(2.0, 0.002))
+
+
+def test_changing_the_cutoff_changes_the_gain():
+    filt = LowPass(2.0, 0.0)
+    filt.update(1.0, 0.002)
+    filt.cutoff_hz = 20.0
+    filt.reset(0.0)
+    assert filt.update(1.0, 0.002) == pytest.approx(1.0 - lowpass_alpha(20.0, 0.002))
+    with pytest.raises(ValueError):
+        filt.cutoff_hz = 0.0

@@ -308,3 +308,17 @@ def test_changing_params_updates_the_limits():
         p, _ = filt.update(DT, False, P0 + 0.5 * EX, R0, ZERO, ZERO, P0, R0)
         assert np.all(np.abs(p - prev) <= 0.01 * DT + 1e-15)
         prev = p
+
+
+def test_outputs_are_new_arrays_that_cannot_change_the_filter():
+    filt = make_filter()
+    outputs = filt.update(DT, True, P0 + 0.01 * EX, rot([0.0, 0.1, 0.0]) @ R0, 0.1 * EX, 0.1 * EZ, P0, R0)
+
+    def state():
+        return (*filt.value, *filt.anchor, *filt.target, *filt.velocity)
+
+    before = [array.copy() for array in state()]
+    for array in (*outputs, *state()):
+        array[...] = 7.0
+    for array, expected in zip(state(), before, strict=True):
+        np.testing.assert_array_equal(array, expected)
