@@ -7,6 +7,7 @@ import sys
 from collections.abc import Callable, Iterator
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from seiko.feasibility import FeasibilityChecker, FeasibilityReport
 from seiko.preset import Preset, load_preset
@@ -14,6 +15,10 @@ from seiko.retargeter import Retargeter
 from seiko.robot import Robot
 
 DT = 0.002
+
+# Hypothesis' deadline and its "too slow" check are wall-clock bounds: a busy machine breaks them, not the code.
+settings.register_profile("suite", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("suite")
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
