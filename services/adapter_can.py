@@ -17,14 +17,14 @@ import logging
 import signal
 import threading
 
-from adapters.adapter import AdapterConfig, AdapterNode
-from adapters.can.backend import CanBackend
-from adapters.can.driver import CanJointDriver
-from adapters.can.joint_map import load_joint_map
+from seiko.adapters.adapter import AdapterConfig, AdapterNode
+from seiko.adapters.can.backend import CanBackend
+from seiko.adapters.can.driver import CanJointDriver
+from seiko.adapters.can.joint_map import load_joint_map
 from seiko.preset import load_preset
 from seiko.protocol import Keys
-from services import session as zsession
-from services import summary as summaries
+from seiko.services import session as zsession
+from seiko.services import summary as summaries
 
 log = logging.getLogger("seiko.adapter")
 

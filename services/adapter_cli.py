@@ -1,6 +1,6 @@
 """``seiko adapter sim|can``: run an adapter process for a robot preset.
 
-``sim`` drives a simulated robot; ``can`` drives CAN joint drives (``services.adapter_can``).
+``sim`` drives a simulated robot; ``can`` drives CAN joint drives (``seiko.services.adapter_can``).
 """
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ import signal
 import threading
 import time
 
-from adapters.adapter import AdapterConfig, AdapterNode
+from seiko.adapters.adapter import AdapterConfig, AdapterNode
 from seiko.preset import load_preset
 from seiko.protocol import Keys
-from services import adapter_can
-from services import session as zsession
-from services import summary as summaries
+from seiko.services import adapter_can
+from seiko.services import session as zsession
+from seiko.services import summary as summaries
 
 log = logging.getLogger("seiko.adapter")
 
@@ -52,13 +52,13 @@ def main(args: argparse.Namespace) -> int:
     preset = load_preset(args.preset)
     robot = preset.robot()
     if args.backend == "mujoco":
-        from adapters.sim.mujoco_backend import standing_backend
+        from seiko.adapters.sim.mujoco_backend import standing_backend
         from seiko.scenario import load_scenario
 
         props = load_scenario(args.scenario).props if args.scenario else ()
         backend = standing_backend(preset, props, clock=None if args.lockstep else time.perf_counter)
     else:
-        from adapters.sim.kinematic import KinematicBackend
+        from seiko.adapters.sim.kinematic import KinematicBackend
 
         backend = KinematicBackend(robot.q_default[robot.nq_base :])
     model = robot.model

@@ -46,7 +46,7 @@ def spawn(args: list[str], log_path: Path) -> subprocess.Popen:
     """``seiko <args>`` in its own process group, stdout and stderr to ``log_path``."""
     handle = open(log_path, "w")
     return subprocess.Popen(
-        [sys.executable, "-m", "services.cli", *args],
+        [sys.executable, "-m", "seiko.services.cli", *args],
         stdout=handle,
         stderr=subprocess.STDOUT,
         start_new_session=True,

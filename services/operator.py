@@ -7,8 +7,8 @@ gone") and contact requests as they happen, and reports what the robot rejects.
 Input sources (``--input``):
 
 - ``scenario:FILE`` — a ``seiko retarget`` scenario played in real time;
-- ``keyboard`` — a terminal UI (``services.keyboard``);
-- ``gamepad`` — a game controller through pygame/SDL (``services.gamepad``).
+- ``keyboard`` — a terminal UI (``seiko.services.keyboard``);
+- ``gamepad`` — a game controller through pygame/SDL (``seiko.services.gamepad``).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from seiko.protocol import (
     decode_info,
 )
 from seiko.scenario import BaseWrenchEvent, ContactEvent, PoseEvent, Scenario, WrenchEvent, load_scenario
-from services import session as zsession
+from seiko.services import session as zsession
 
 log = logging.getLogger("seiko.operator")
 
@@ -356,11 +356,11 @@ def main(args: argparse.Namespace) -> int:
             source = ScenarioInput(load_scenario(args.input.split(":", 1)[1]))
             return run(client, source, args.rate, stop, args.exit_at_end, clock=args.clock)
         if args.input == "keyboard":
-            from services.keyboard import run_keyboard
+            from seiko.services.keyboard import run_keyboard
 
             return run_keyboard(client, args.rate, stop)
         if args.input == "gamepad":
-            from services.gamepad import run_gamepad
+            from seiko.services.gamepad import run_gamepad
 
             return run_gamepad(client, args.rate, stop)
         raise SystemExit(f"unknown input {args.input!r}: use scenario:FILE, keyboard or gamepad")

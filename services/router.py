@@ -22,7 +22,7 @@ import threading
 
 import zenoh
 
-from services import session as zsession
+from seiko.services import session as zsession
 
 log = logging.getLogger("seiko.router")
 

@@ -2,16 +2,16 @@
 
 Modules, one concept each:
 
-- :mod:`~adapters.can.codec` — the :class:`JointCodec` interface, motor-space command/feedback
-- :mod:`~adapters.can.mit` — MIT mini-cheetah mode (CubeMars AK, Damiao), actuator ranges table
-- :mod:`~adapters.can.odrive` — ODrive CANSimple
-- :mod:`~adapters.can.transmission` — joint space ↔ motor space (gear, direction, offset)
-- :mod:`~adapters.can.joint_map` — the TOML joint map and its validation
-- :mod:`~adapters.can.link` — one bus: errors, bus-off, re-open with backoff
-- :mod:`~adapters.can.driver` — :class:`CanJointDriver`, the fixed-rate loop with watchdog
-- :mod:`~adapters.can.emulator` — emulated actuators for tests (thread or process)
-- :mod:`~adapters.can.zenoh_bus` — python-can interface ``"zenoh"`` (frames over Zenoh)
-- :mod:`~adapters.can.bench` — loop-rate benchmark
+- :mod:`~seiko.adapters.can.codec` — the :class:`JointCodec` interface, motor-space command/feedback
+- :mod:`~seiko.adapters.can.mit` — MIT mini-cheetah mode (CubeMars AK, Damiao), actuator ranges table
+- :mod:`~seiko.adapters.can.odrive` — ODrive CANSimple
+- :mod:`~seiko.adapters.can.transmission` — joint space ↔ motor space (gear, direction, offset)
+- :mod:`~seiko.adapters.can.joint_map` — the TOML joint map and its validation
+- :mod:`~seiko.adapters.can.link` — one bus: errors, bus-off, re-open with backoff
+- :mod:`~seiko.adapters.can.driver` — :class:`CanJointDriver`, the fixed-rate loop with watchdog
+- :mod:`~seiko.adapters.can.emulator` — emulated actuators for tests (thread or process)
+- :mod:`~seiko.adapters.can.zenoh_bus` — python-can interface ``"zenoh"`` (frames over Zenoh)
+- :mod:`~seiko.adapters.can.bench` — loop-rate benchmark
 
 Typical use by an adapter process::
 
@@ -23,8 +23,8 @@ Typical use by an adapter process::
             publish(driver.state(), driver.status().as_dict())
 """
 
-from adapters.can.codec import JointCodec, MotorCommand, MotorFeedback
-from adapters.can.driver import (
+from seiko.adapters.can.codec import JointCodec, MotorCommand, MotorFeedback
+from seiko.adapters.can.driver import (
     CanJointDriver,
     DriverMode,
     DriverStatus,
@@ -33,8 +33,8 @@ from adapters.can.driver import (
     JointStatus,
     LoopTiming,
 )
-from adapters.can.joint_map import JointMap, JointMapError, JointSpec, load_joint_map, loads_joint_map
-from adapters.can.link import BusStatus, LinkState
+from seiko.adapters.can.joint_map import JointMap, JointMapError, JointSpec, load_joint_map, loads_joint_map
+from seiko.adapters.can.link import BusStatus, LinkState
 
 __all__ = [
     "BusStatus",

@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from adapters.adapter import Measurement
-from adapters.can.driver import CanJointDriver, DriverMode
+from seiko.adapters.adapter import Measurement
+from seiko.adapters.can.driver import CanJointDriver, DriverMode
 from seiko.protocol import Reference
 
 log = logging.getLogger(__name__)

@@ -4,7 +4,7 @@ Two cases, each tracking a 1 Hz, 0.2 rad sine on every joint for ``seconds``
 (commands at ~500 Hz, the SEIKO reference rate; the driver loop at ``rate_hz``):
 
 - ``virtual``: driver and emulator in this process on python-can ``virtual`` buses;
-- ``zenoh``: the emulator in a child process, frames over :class:`~adapters.can.zenoh_bus.ZenohCanBus`
+- ``zenoh``: the emulator in a child process, frames over :class:`~seiko.adapters.can.zenoh_bus.ZenohCanBus`
   on loopback (the way a networked CAN gateway would carry them).
 
 The synthetic robot has ``n_joints`` Damiao DM4310 actuators, three per channel
@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from adapters.can.driver import CanJointDriver
-from adapters.can.emulator import EmulatorProcess, MotorEmulator
-from adapters.can.joint_map import JointMap, loads_joint_map
+from seiko.adapters.can.driver import CanJointDriver
+from seiko.adapters.can.emulator import EmulatorProcess, MotorEmulator
+from seiko.adapters.can.joint_map import JointMap, loads_joint_map
 
 
 def synthetic_map_toml(n_joints: int, rate_hz: float) -> str:

@@ -3,7 +3,7 @@
 A codec turns one actuator's commands into :class:`can.Message` frames and that
 actuator's replies back into measurements. It works in **motor space** (the
 actuator's output shaft, radians, rad/s, Nm, after the actuator's own gearbox);
-the joint layer (:mod:`adapters.can.transmission`) converts to and from joint
+the joint layer (:mod:`seiko.adapters.can.transmission`) converts to and from joint
 space. Codecs know nothing about buses, threads or time.
 
 Command law every codec must realise on the actuator (the MIT "impedance" law)::

@@ -56,11 +56,11 @@ from typing import Any
 import can
 import numpy as np
 
-from adapters.can.codec import JointCodec, MotorCommand, MotorFeedback
-from adapters.can.joint_map import ChannelConfig, JointMap, JointSpec
-from adapters.can.link import BusLink, BusStatus
-from adapters.can.mit import MitCodec
-from adapters.can.odrive import ODriveCodec
+from seiko.adapters.can.codec import JointCodec, MotorCommand, MotorFeedback
+from seiko.adapters.can.joint_map import ChannelConfig, JointMap, JointSpec
+from seiko.adapters.can.link import BusLink, BusStatus
+from seiko.adapters.can.mit import MitCodec
+from seiko.adapters.can.odrive import ODriveCodec
 
 log = logging.getLogger(__name__)
 

@@ -21,7 +21,7 @@ behaving like the firmware does (motor space, quantised replies):
 **Plant.** A rigid load at the actuator output, ``J * omega_dot = tau - b * omega``
 (motor space; ``J = J_joint / g**2`` and ``b = b_joint / g**2`` reflect the joint's
 load through the gear ratio ``g``), driven by the firmware's impedance law (ODrive's cascade written in the same
-form, see :mod:`adapters.can.odrive`)::
+form, see :mod:`seiko.adapters.can.odrive`)::
 
     tau = sat(kp * (p_des - theta) + kd * (v_des - omega) + tau_ff, ±t_max)
 
@@ -39,7 +39,7 @@ Linux kernel reports a controller's bus-off and restart to every socket).
 Run in-process (:class:`MotorEmulator`, one thread per channel) or as a
 process (:class:`EmulatorProcess` starts and stops one)::
 
-    python -m adapters.can.emulator --map deploy/can/quadruped_go2_mit.toml \\
+    python -m seiko.adapters.can.emulator --map deploy/can/quadruped_go2_mit.toml \\
         --interface zenoh --listen tcp/127.0.0.1:7447
 """
 
@@ -61,10 +61,10 @@ from pathlib import Path
 
 import can
 
-from adapters.can import mit, odrive
-from adapters.can.codec import MotorCommand
-from adapters.can.joint_map import ChannelConfig, JointMap, JointSpec, load_joint_map
-from adapters.can.link import CAN_ERR_BUSOFF, CAN_ERR_RESTARTED
+from seiko.adapters.can import mit, odrive
+from seiko.adapters.can.codec import MotorCommand
+from seiko.adapters.can.joint_map import ChannelConfig, JointMap, JointSpec, load_joint_map
+from seiko.adapters.can.link import CAN_ERR_BUSOFF, CAN_ERR_RESTARTED
 
 log = logging.getLogger(__name__)
 
@@ -440,7 +440,7 @@ _READY = "emulator ready"
 
 
 class EmulatorProcess:
-    """``python -m adapters.can.emulator`` as a child process (context manager).
+    """``python -m seiko.adapters.can.emulator`` as a child process (context manager).
 
     Entering starts it and waits until it reports ready (its buses are open);
     leaving sends SIGTERM and, if it has not exited within 5 s, SIGKILL. The
@@ -458,7 +458,7 @@ class EmulatorProcess:
         extra_args: Sequence[str] = (),
         ready_timeout: float = 30.0,
     ) -> None:
-        self.args = [sys.executable, "-m", "adapters.can.emulator", "--map", str(map_path)]
+        self.args = [sys.executable, "-m", "seiko.adapters.can.emulator", "--map", str(map_path)]
         self.args += ["--interface", interface, "--channel-prefix", channel_prefix]
         self.args += [a for ep in listen for a in ("--listen", ep)]
         self.args += [a for ep in connect for a in ("--connect", ep)]
@@ -506,7 +506,7 @@ class EmulatorProcess:
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry: serve the motors of a joint map until SIGINT/SIGTERM."""
-    p = argparse.ArgumentParser(prog="python -m adapters.can.emulator", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m seiko.adapters.can.emulator", description=__doc__.splitlines()[0])
     p.add_argument("--map", required=True, help="joint map TOML")
     p.add_argument("--interface", help="python-can interface for every channel (default: the map's)")
     p.add_argument("--channel-prefix", default="", help="python-can channel = prefix + channel name")

@@ -25,7 +25,7 @@ A TOML file (examples in ``deploy/can/``)::
     protocol = "mit"                  # "mit" | "odrive"
     can_id = 0x01                     # MIT motor id (1..0x7FF) or ODrive node id (0..63)
     master_id = 0x00                  # MIT only: id the replies arrive on (default 0)
-    actuator = "ak80_9"               # MIT only: a model of adapters.can.mit.ACTUATORS ...
+    actuator = "ak80_9"               # MIT only: a model of seiko.adapters.can.mit.ACTUATORS ...
     ranges = { t_max = 18.0 }         # ... whose ranges may be overridden (p_max, v_max,
                                       # t_max, kp_max, kd_max); without an actuator all of
     firmware = "cubemars"             # p_max/v_max/t_max and the firmware are required
@@ -58,8 +58,8 @@ from typing import Any, Literal
 
 import can
 
-from adapters.can import mit, odrive
-from adapters.can.transmission import Transmission
+from seiko.adapters.can import mit, odrive
+from seiko.adapters.can.transmission import Transmission
 
 Protocol = Literal["mit", "odrive"]
 
@@ -83,7 +83,7 @@ class ChannelConfig:
 
 @dataclass(frozen=True)
 class DriverConfig:
-    """Loop rate (Hz) and timeouts (s) of :class:`~adapters.can.driver.CanJointDriver`."""
+    """Loop rate (Hz) and timeouts (s) of :class:`~seiko.adapters.can.driver.CanJointDriver`."""
 
     rate_hz: float = 1000.0
     command_timeout: float = 0.1

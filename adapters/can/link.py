@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import can
 
-from adapters.can.joint_map import ChannelConfig
+from seiko.adapters.can.joint_map import ChannelConfig
 
 log = logging.getLogger(__name__)
 

@@ -39,7 +39,7 @@ from typing import Final, Literal
 
 import can
 
-from adapters.can.codec import MotorCommand, MotorFeedback
+from seiko.adapters.can.codec import MotorCommand, MotorFeedback
 
 Firmware = Literal["mini_cheetah", "cubemars", "damiao"]
 FIRMWARES: Final[tuple[str, ...]] = ("mini_cheetah", "cubemars", "damiao")
@@ -271,7 +271,7 @@ def id_key(can_id: int, firmware: Firmware) -> int:
 
 
 class MitCodec:
-    """:class:`~adapters.can.codec.JointCodec` for one MIT-mode actuator."""
+    """:class:`~seiko.adapters.can.codec.JointCodec` for one MIT-mode actuator."""
 
     def __init__(self, can_id: int, ranges: MitRanges, firmware: Firmware, master_id: int = 0) -> None:
         self.can_id = can_id

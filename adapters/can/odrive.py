@@ -55,7 +55,7 @@ from typing import Final
 
 import can
 
-from adapters.can.codec import MotorCommand, MotorFeedback
+from seiko.adapters.can.codec import MotorCommand, MotorFeedback
 
 HEARTBEAT: Final = 0x01
 ESTOP: Final = 0x02
@@ -163,7 +163,7 @@ def cascade_gains(kp: float, kd: float) -> tuple[float, float]:
 
 
 class ODriveCodec:
-    """:class:`~adapters.can.codec.JointCodec` for one ODrive axis (CANSimple).
+    """:class:`~seiko.adapters.can.codec.JointCodec` for one ODrive axis (CANSimple).
 
     Stateful in one respect: it remembers the gains last sent, so gain frames go
     out only when they change; :meth:`enable` forgets them so a re-enabled (maybe

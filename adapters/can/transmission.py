@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from adapters.can.codec import MotorCommand
+from seiko.adapters.can.codec import MotorCommand
 
 
 @dataclass(frozen=True, slots=True)

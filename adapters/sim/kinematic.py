@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adapters.adapter import Measurement
+from seiko.adapters.adapter import Measurement
 from seiko.protocol import Reference
 
 

@@ -30,9 +30,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from adapters.adapter import Measurement
-from adapters.sim.balance import BalanceLimits, BalanceMonitor
-from adapters.sim.mjcf import SimModel, SimOptions, build_model
+from seiko.adapters.adapter import Measurement
+from seiko.adapters.sim.balance import BalanceLimits, BalanceMonitor
+from seiko.adapters.sim.mjcf import SimModel, SimOptions, build_model
 from seiko.contact import ContactPhase
 from seiko.environment import Prop
 from seiko.preset import Preset
@@ -52,14 +52,14 @@ class _Push:
 
 
 class MujocoBackend:
-    """A ``Backend`` (see ``adapters.adapter``) simulating ``sim``'s robot.
+    """A ``Backend`` (see ``seiko.adapters.adapter``) simulating ``sim``'s robot.
 
     Args:
-        sim: the compiled model (``adapters.sim.mjcf.build_model``).
+        sim: the compiled model (``seiko.adapters.sim.mjcf.build_model``).
         q0: the initial configuration (Pinocchio order; e.g. ``initial_configuration``).
         torques0: the feed-forward torques held until the first command (nj, Nm), e.g. the
             static torques of ``q0``; zeros when omitted.
-        monitor: balance figures to keep (``adapters.sim.balance``), or none.
+        monitor: balance figures to keep (``seiko.adapters.sim.balance``), or none.
         contacts0: the effectors in contact before the first reference (for the monitor).
         clock: the wall clock (s) to keep simulated time up with, e.g. ``time.perf_counter``;
             none: headless, each ``step(dt)`` simulates exactly ``dt``.

@@ -14,7 +14,7 @@ import numpy as np
 import zenoh
 
 from seiko.protocol import EffectorCommand, EffectorCommands, Keys, Kind, PoseMode, Sequencer
-from services.session import zenoh_config
+from seiko.services.session import zenoh_config
 
 endpoint, name, rate, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
 position, orientation = np.array(json.loads(sys.argv[5])), np.array(json.loads(sys.argv[6]))

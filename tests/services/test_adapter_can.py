@@ -21,7 +21,7 @@ def test_references_drive_emulated_motors_over_a_zenoh_can_gateway(stack, tmp_pa
     gateway = f"tcp/127.0.0.1:{free_port()}"
     log = open(tmp_path / "emulator.log", "w")
     emulator = subprocess.Popen(
-        [sys.executable, "-m", "adapters.can.emulator", "--map", str(MAP), "--interface", "zenoh",
+        [sys.executable, "-m", "seiko.adapters.can.emulator", "--map", str(MAP), "--interface", "zenoh",
          "--listen", gateway, "--posture", "go2"],
         stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
     )

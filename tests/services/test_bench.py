@@ -13,7 +13,7 @@ pytestmark = pytest.mark.integration
 
 def test_the_end_to_end_benchmark_reports_latency_and_jitter():
     done = subprocess.run(
-        [sys.executable, "-m", "services.cli", "bench", "--e2e", "--seconds", "3", "--json"],
+        [sys.executable, "-m", "seiko.services.cli", "bench", "--e2e", "--seconds", "3", "--json"],
         capture_output=True, text=True, timeout=120,
     )
     assert done.returncode == 0, done.stderr[-3000:]

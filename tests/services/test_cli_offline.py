@@ -23,7 +23,7 @@ action = "disable"
 
 def seiko(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "services.cli", *args], capture_output=True, text=True, timeout=timeout
+        [sys.executable, "-m", "seiko.services.cli", *args], capture_output=True, text=True, timeout=timeout
     )
 
 

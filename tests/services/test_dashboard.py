@@ -16,7 +16,7 @@ import pytest
 import rerun as rr
 
 from seiko.preset import load_preset
-from services.dashboard import (
+from seiko.services.dashboard import (
     FORCE_SCALE,
     MOVE_TOLERANCE,
     contact_drawing,
@@ -155,7 +155,7 @@ def test_retarget_writes_a_recording_with_the_run_in_it(tmp_path):
     scenario.write_text(SCENARIO)
     rrd, npz = tmp_path / "reach.rrd", tmp_path / "reach.npz"
     done = subprocess.run(
-        [sys.executable, "-m", "services.cli", "retarget", str(scenario), "--log", str(npz), "--rerun", str(rrd)],
+        [sys.executable, "-m", "seiko.services.cli", "retarget", str(scenario), "--log", str(npz), "--rerun", str(rrd)],
         capture_output=True, text=True, timeout=180,
     )
     assert done.returncode == 0, done.stdout + done.stderr

@@ -20,7 +20,7 @@ def test_the_demo_runs_the_stack_and_prints_its_summary(tmp_path):
         '[[events]]\nt = 3.0\ncontact = "right_foot"\naction = "disable"\n'
     )
     done = subprocess.run(
-        [sys.executable, "-m", "services.cli", "demo", "--scenario", str(scenario)],
+        [sys.executable, "-m", "seiko.services.cli", "demo", "--scenario", str(scenario)],
         capture_output=True, text=True, timeout=180,
     )
     assert done.returncode == 0, done.stdout + done.stderr

@@ -56,7 +56,7 @@ def test_keys_move_the_selected_effector_and_the_screen_shows_the_robot(stack):
     stack.robot()
     observer = stack.client("observer")
     start = stack.wait_ready(observer).effector("left_hand").position
-    terminal = Terminal([sys.executable, "-m", "services.cli", "operator", "--input", "keyboard",
+    terminal = Terminal([sys.executable, "-m", "seiko.services.cli", "operator", "--input", "keyboard",
                          "--name", "kb", "--connect", stack.endpoint])
     try:
         assert stack.wait_until(lambda: observer.latest_status().lease_holder == "kb", 20.0), terminal.text()

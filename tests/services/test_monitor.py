@@ -17,7 +17,7 @@ import pytest
 
 from seiko.preset import load_preset
 from seiko.protocol import EffectorCommand, PoseMode
-from services.dashboard import FORCE_SCALE
+from seiko.services.dashboard import FORCE_SCALE
 from test_dashboard import read_recording
 
 pytestmark = pytest.mark.integration
@@ -28,7 +28,7 @@ TALOS = load_preset("talos")
 def start_monitor(stack, *args: str) -> tuple[subprocess.Popen, Path]:
     log = stack.tmp / "monitor.log"
     process = subprocess.Popen(
-        [sys.executable, "-m", "services.cli", "monitor", "--connect", stack.endpoint, *args],
+        [sys.executable, "-m", "seiko.services.cli", "monitor", "--connect", stack.endpoint, *args],
         stdout=open(log, "w"), stderr=subprocess.STDOUT, start_new_session=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
     )

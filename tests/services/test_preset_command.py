@@ -17,7 +17,7 @@ ROBOTS = example_robot_data_share() / "example-robot-data" / "robots"
 
 def seiko(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "services.cli", *args], capture_output=True, text=True, timeout=300, cwd=cwd
+        [sys.executable, "-m", "seiko.services.cli", *args], capture_output=True, text=True, timeout=300, cwd=cwd
     )
 
 

@@ -40,9 +40,9 @@ from seiko.protocol import (
     Wrench,
     WrenchFrame,
 )
-from services.operator import OperatorClient
-from services.robot import RobotConfig, RobotService
-from services.session import zenoh_config
+from seiko.services.operator import OperatorClient
+from seiko.services.robot import RobotConfig, RobotService
+from seiko.services.session import zenoh_config
 
 pytestmark = pytest.mark.integration
 TALOS = load_preset("talos")

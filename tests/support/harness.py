@@ -25,9 +25,9 @@ from seiko.contact import ContactPhase
 from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.preset import Preset
 from seiko.protocol import Keys, Reference, Status
-from services.launch import free_port
-from services.operator import OperatorClient
-from services.session import zenoh_config
+from seiko.services.launch import free_port
+from seiko.services.operator import OperatorClient
+from seiko.services.session import zenoh_config
 
 
 def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
@@ -56,7 +56,7 @@ class Process:
     @classmethod
     def seiko(cls, subcommand: Sequence[str], log_path: Path, prefix: Sequence[str] = ()) -> Process:
         """``seiko SUBCOMMAND ...`` with this interpreter."""
-        return cls([sys.executable, "-m", "services.cli", *subcommand], log_path, prefix)
+        return cls([sys.executable, "-m", "seiko.services.cli", *subcommand], log_path, prefix)
 
     def alive(self) -> bool:
         return self.popen.poll() is None

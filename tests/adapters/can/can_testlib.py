@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adapters.can.driver import CanJointDriver
+from seiko.adapters.can.driver import CanJointDriver
 
 DEPLOY = Path(__file__).resolve().parents[3] / "deploy" / "can"
 REPO = Path(__file__).resolve().parents[3]

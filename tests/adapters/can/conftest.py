@@ -7,7 +7,7 @@ import uuid
 import pytest
 from can_testlib import DEPLOY
 
-from adapters.can.joint_map import JointMap, load_joint_map
+from seiko.adapters.can.joint_map import JointMap, load_joint_map
 
 
 @pytest.fixture

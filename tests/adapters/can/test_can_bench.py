@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from adapters.can import bench
-from adapters.can.joint_map import loads_joint_map
+from seiko.adapters.can import bench
+from seiko.adapters.can.joint_map import loads_joint_map
 
 pytestmark = pytest.mark.integration
 

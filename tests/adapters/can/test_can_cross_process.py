@@ -10,9 +10,9 @@ import pytest
 from can_testlib import DEPLOY, assert_tracks, track
 from harness import free_port
 
-from adapters.can.driver import CanJointDriver, DriverMode, JointMode
-from adapters.can.emulator import EmulatorProcess
-from adapters.can.joint_map import load_joint_map
+from seiko.adapters.can.driver import CanJointDriver, DriverMode, JointMode
+from seiko.adapters.can.emulator import EmulatorProcess
+from seiko.adapters.can.joint_map import load_joint_map
 
 pytestmark = pytest.mark.integration
 

@@ -16,11 +16,11 @@ import pytest
 from can_testlib import SMALL_MIT_MAP, Sniffer, assert_tracks, track
 from harness import wait_until
 
-from adapters.can import mit, odrive
-from adapters.can.driver import CanJointDriver, DriverMode, JointMode
-from adapters.can.emulator import MotorEmulator
-from adapters.can.joint_map import ChannelConfig, loads_joint_map
-from adapters.can.link import LinkState
+from seiko.adapters.can import mit, odrive
+from seiko.adapters.can.driver import CanJointDriver, DriverMode, JointMode
+from seiko.adapters.can.emulator import MotorEmulator
+from seiko.adapters.can.joint_map import ChannelConfig, loads_joint_map
+from seiko.adapters.can.link import LinkState
 
 
 def mode_of(driver: CanJointDriver, name: str) -> JointMode:

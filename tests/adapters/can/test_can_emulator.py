@@ -10,10 +10,10 @@ import can
 import pytest
 from can_testlib import SMALL_MIT_MAP, DEPLOY
 
-from adapters.can import mit, odrive
-from adapters.can.codec import MotorCommand
-from adapters.can.emulator import MotorEmulator, MotorPhysics
-from adapters.can.joint_map import load_joint_map, loads_joint_map
+from seiko.adapters.can import mit, odrive
+from seiko.adapters.can.codec import MotorCommand
+from seiko.adapters.can.emulator import MotorEmulator, MotorPhysics
+from seiko.adapters.can.joint_map import load_joint_map, loads_joint_map
 
 DM = mit.ACTUATORS["dm4310"].ranges
 

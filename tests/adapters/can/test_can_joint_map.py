@@ -7,7 +7,7 @@ import textwrap
 import pytest
 from can_testlib import DEPLOY
 
-from adapters.can.joint_map import JointMapError, load_joint_map, loads_joint_map
+from seiko.adapters.can.joint_map import JointMapError, load_joint_map, loads_joint_map
 
 HEAD = """
 [channels.can0]

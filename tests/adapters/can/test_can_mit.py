@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adapters.can import mit
-from adapters.can.codec import MotorCommand
+from seiko.adapters.can import mit
+from seiko.adapters.can.codec import MotorCommand
 
 MINI = mit.ACTUATORS["mini_cheetah"].ranges  # P ±12.5, V ±65, T ±18, Kp 0..500, Kd 0..5
 DM4310 = mit.ACTUATORS["dm4310"].ranges  # P ±12.5, V ±30, T ±10

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adapters.can import odrive
-from adapters.can.codec import MotorCommand
+from seiko.adapters.can import odrive
+from seiko.adapters.can.codec import MotorCommand
 
 
 def hexs(msg: can.Message) -> str:

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adapters.can.transmission import Transmission
+from seiko.adapters.can.transmission import Transmission
 
 
 def test_hand_computed_knee():

@@ -15,7 +15,7 @@ from harness import free_port, wait_until
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adapters.can.zenoh_bus import ZenohCanBus, decode_frame, encode_frame, session_config
+from seiko.adapters.can.zenoh_bus import ZenohCanBus, decode_frame, encode_frame, session_config
 
 
 def test_frame_encoding_exact_bytes():
@@ -116,7 +116,7 @@ def test_entry_point_is_declared():
     ours = [e for e in eps if e.name == "zenoh"]
     if not ours:
         pytest.skip("seiko-teleop is not pip-installed (pip install -e .)")
-    assert ours[0].value == "adapters.can.zenoh_bus:ZenohCanBus" and ours[0].load() is ZenohCanBus
+    assert ours[0].value == "seiko.adapters.can.zenoh_bus:ZenohCanBus" and ours[0].load() is ZenohCanBus
 
 
 @pytest.fixture

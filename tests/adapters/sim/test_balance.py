@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from adapters.sim.balance import BalanceLimits, BalanceMonitor, balance_rows
+from seiko.adapters.sim.balance import BalanceLimits, BalanceMonitor, balance_rows
 
 UPRIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
 

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from adapters.sim.mjcf import SimModel, build_model
+from seiko.adapters.sim.mjcf import SimModel, build_model
 from seiko.environment import Prop
 from seiko.preset import load_preset, parse_preset
 from seiko.retargeter import initial_configuration

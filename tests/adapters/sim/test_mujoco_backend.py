@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from adapters.sim.mjcf import SimOptions
-from adapters.sim.mujoco_backend import MujocoBackend, standing_backend
+from seiko.adapters.sim.mjcf import SimOptions
+from seiko.adapters.sim.mujoco_backend import MujocoBackend, standing_backend
 from seiko.contact import ContactPhase
 from seiko.environment import Prop
 from seiko.protocol import EffectorReference, Header, Kind, Reference
