@@ -13,16 +13,16 @@ import sys
 
 SUBCOMMANDS = [
     # (name, module, help)
-    ("retarget", "seiko.services.retarget", "run a scenario offline and print a summary"),
-    ("preset", "seiko.services.preset", "check a robot preset: its model, limits, effectors, standing and warnings"),
-    ("bench", "seiko.services.bench", "time whole retargeting steps (or --e2e: latency over Zenoh)"),
-    ("robot", "seiko.services.robot", "the robot-side service: SEIKO at a fixed rate over Zenoh"),
-    ("operator", "seiko.services.operator", "the operator-side process"),
-    ("adapter", "seiko.services.adapter_cli", "an adapter: simulated robot or CAN drives"),
+    ("retarget", "seiko.services.tools.retarget", "run a scenario offline and print a summary"),
+    ("preset", "seiko.services.tools.preset", "check a robot preset: its model, limits, effectors, standing and warnings"),
+    ("bench", "seiko.services.tools.bench", "time whole retargeting steps (or --e2e: latency over Zenoh)"),
+    ("robot", "seiko.services.robot.service", "the robot-side service: SEIKO at a fixed rate over Zenoh"),
+    ("operator", "seiko.services.operator.main", "the operator-side process"),
+    ("adapter", "seiko.services.adapter.main", "an adapter: simulated robot or CAN drives"),
     ("router", "seiko.services.router", "a Zenoh router: the hub of a multi-machine deployment (TLS, access control)"),
-    ("demo", "seiko.services.demo", "robot + simulated robot + scripted operator on this machine"),
-    ("monitor", "seiko.services.monitor", "the Rerun dashboard of a running robot (file, web or native viewer)"),
-    ("compare", "seiko.services.compare", "the demo through SEIKO and through plain IK in physics: balance side by side"),
+    ("demo", "seiko.services.launch.demo", "robot + simulated robot + scripted operator on this machine"),
+    ("monitor", "seiko.services.monitor.monitor", "the Rerun dashboard of a running robot (file, web or native viewer)"),
+    ("compare", "seiko.services.launch.compare", "the demo through SEIKO and through plain IK in physics: balance side by side"),
 ]
 
 

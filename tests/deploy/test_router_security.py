@@ -22,7 +22,7 @@ import zenoh
 from deploy_stack import Credentials, wait_for
 from harness import Process, free_port
 from seiko.protocol import EffectorCommand, Keys, PoseMode, Reference, Status
-from seiko.services.operator import OperatorClient
+from seiko.services.operator.client import OperatorClient
 
 pytestmark = pytest.mark.integration
 

@@ -25,8 +25,8 @@ from seiko.contact import ContactPhase
 from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.preset import Preset
 from seiko.protocol import Keys, Reference, Status
-from seiko.services.launch import free_port
-from seiko.services.operator import OperatorClient
+from seiko.services.launch.local_stack import free_port
+from seiko.services.operator.client import OperatorClient
 from seiko.services.session import zenoh_config
 
 

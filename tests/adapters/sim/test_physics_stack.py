@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from seiko.scenario import load_scenario, scenario_path
-from seiko.services.compare import format_comparison, run_physics
+from seiko.services.launch.compare import format_comparison, run_physics
 
 pytestmark = pytest.mark.integration
 DEMO = scenario_path("talos_reach_contact_lift")

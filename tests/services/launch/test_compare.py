@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from seiko.services.compare import format_comparison
+from seiko.services.launch.compare import format_comparison
 
 
 def summary(fell: bool, height: float, slips: dict[str, float]) -> dict:

@@ -14,7 +14,7 @@ from seiko.contact import ContactPhase
 from seiko.protocol import EffectorCommand, JointState, PoseMode, Reference
 
 pytestmark = pytest.mark.integration
-MAP = Path(__file__).resolve().parents[2] / "deploy" / "can" / "quadruped_go2_mit.toml"
+MAP = Path(__file__).resolve().parents[3] / "deploy" / "can" / "quadruped_go2_mit.toml"
 
 
 def test_references_drive_emulated_motors_over_a_zenoh_can_gateway(stack, tmp_path):

@@ -2,7 +2,7 @@
 
 It asks the robot's ``info`` for its preset, subscribes to every topic of the robot (reference,
 status, joints/state, cmd/effectors, cmd/contacts, wrench/*, the liveliness tokens) and draws
-them with ``seiko.services.dashboard``: the 3D scene of the newest reference at ``--scene-rate`` (30 Hz),
+them with ``seiko.services.monitor.dashboard``: the 3D scene of the newest reference at ``--scene-rate`` (30 Hz),
 the measured ghost at ``--ghost-rate`` (10 Hz), every reference's scalars at the robot's rate, sent
 in batches at ``--plot-rate`` (5 Hz: one call per entity and batch). Receive queues are bounded
 and drop their oldest samples, so a monitor that falls behind shows fresh data late instead of
@@ -54,8 +54,8 @@ from seiko.rate_loop import percentiles
 from seiko.scenario import load_scenario
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
-from seiko.services.dashboard import APP_ID, Dashboard, blueprint
-from seiko.services.launch import free_port
+from seiko.services.launch.local_stack import free_port
+from seiko.services.monitor.dashboard import APP_ID, Dashboard, blueprint
 
 log = logging.getLogger("seiko.monitor")
 

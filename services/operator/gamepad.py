@@ -25,7 +25,7 @@ import numpy as np
 
 from seiko.contact import ContactPhase
 from seiko.protocol import EffectorCommand, PoseMode
-from seiko.services.operator import OperatorClient
+from seiko.services.operator.client import OperatorClient
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from seiko.contact import ContactPhase
 from seiko.protocol import EffectorCommand, PoseMode
-from seiko.services.operator import OperatorClient
+from seiko.services.operator.client import OperatorClient
 
 MOVES = {
     ord("w"): (0, 1.0), ord("s"): (0, -1.0), ord("a"): (1, 1.0), ord("d"): (1, -1.0),

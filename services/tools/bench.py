@@ -23,7 +23,7 @@ from seiko.bimanual import BimanualQP
 from seiko.preset import Preset, available_presets, load_preset
 from seiko.retargeter import Retargeter
 from seiko.solvers import DEFAULT_SOLVER, SOLVERS
-from seiko.services.launch import LocalStack
+from seiko.services.launch.local_stack import LocalStack
 
 DT = 0.002
 

@@ -1,6 +1,6 @@
 """The Rerun dashboard of a robot: what is drawn and plotted, and how it is laid out.
 
-Everything the project logs to Rerun goes through here: ``seiko.services.monitor`` feeds a
+Everything the project logs to Rerun goes through here: ``seiko.services.monitor.monitor`` feeds a
 ``Dashboard`` live from Zenoh, ``record_run`` writes an offline ``seiko retarget`` run. (``seiko/``
 never imports Rerun.) Frames: world, z up; units SI, except where an entity name says otherwise.
 

@@ -3,7 +3,7 @@
 Each arriving message (the robot service drains them from Zenoh's ring buffers while it waits
 for its tick) gets only what is cheap, before any message body is decoded: read the header,
 check its kind, and for operator keys (``cmd/*``) check the lease — sender *and* token
-(``seiko.services.lease``) — and a per-key rate limit. A stranger's flood then costs a header read
+(``seiko.services.robot.lease``) — and a per-key rate limit. A stranger's flood then costs a header read
 per message and never displaces the lease holder's commands. What is kept waits for the control
 loop, bounded:
 
@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import zenoh
 
 from seiko.protocol import SCHEMA_VERSION, Header, Kind, ProtocolError, peek_header
-from seiko.services.lease import Lease
-from seiko.services.rejections import Rejections
+from seiko.services.robot.lease import Lease
+from seiko.services.robot.rejections import Rejections
 
 
 # Offsets in a header (seiko.protocol): version u8, kind u8, seq u64, stamp f64, lease u64, sender.

@@ -16,7 +16,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from seiko.services.launch import LocalStack, add_scenario_argument, load_scenario_argument
+from seiko.services.launch.local_stack import LocalStack, add_scenario_argument, load_scenario_argument
 
 ADAPTER_RATE = "500"  # Hz: one tick per reference; the physics substeps at 2 kHz
 

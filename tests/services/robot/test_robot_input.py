@@ -40,8 +40,8 @@ from seiko.protocol import (
     Wrench,
     WrenchFrame,
 )
-from seiko.services.operator import OperatorClient
-from seiko.services.robot import RobotConfig, RobotService
+from seiko.services.operator.client import OperatorClient
+from seiko.services.robot.service import RobotConfig, RobotService
 from seiko.services.session import zenoh_config
 
 pytestmark = pytest.mark.integration

@@ -1,13 +1,13 @@
 """``seiko robot``: the robot-side service — SEIKO at a fixed rate behind Zenoh.
 
 Each tick (default 500 Hz): take the operator's commands (sorted as they arrive by
-``seiko.services.inbox``: the lease holder's, with its token, within a rate limit), validate them
+``seiko.services.robot.inbox``: the lease holder's, with its token, within a rate limit), validate them
 (decodable, newer than the last one, fresh and not from the future, known effectors, finite,
 unit quaternions, sane magnitudes — anything else is rejected and counted per reason on
 ``status``), apply the newest, step the retargeter, check the result with the independent
 feasibility check, publish it on ``reference`` — or, on any fault, publish the last feasible
 reference again and continue from its state. ``status`` goes out at ~20 Hz; ``info`` and
-``control`` (the operator lease, ``seiko.services.lease``) are queryables.
+``control`` (the operator lease, ``seiko.services.robot.lease``) are queryables.
 
 Safety: one operator commands at a time; losing the lease holder (its liveliness token
 disappears: killed, crashed, or frozen past its lease) or its commands going stale freezes every
@@ -57,9 +57,9 @@ from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
 from seiko.retargeter import Retargeter
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
-from seiko.services.inbox import Inbox, Received
-from seiko.services.lease import Lease
-from seiko.services.rejections import Rejections
+from seiko.services.robot.inbox import Inbox, Received
+from seiko.services.robot.lease import Lease
+from seiko.services.robot.rejections import Rejections
 
 log = logging.getLogger("seiko.robot")
 
@@ -74,7 +74,7 @@ class RobotConfig:
     rate: float = 500.0  # Hz
     init_timeout: float = 1.0  # s to wait for a measured joint state at start
     command_timeout: float = 0.5  # s without a command from the lease holder: targets freeze
-    lease_timeout: float = 2.0  # s without one: the lease ends (seiko.services.lease)
+    lease_timeout: float = 2.0  # s without one: the lease ends (seiko.services.robot.lease)
     max_command_age: float = 0.5  # s; older stamps are stale (needs synced clocks; 0 disables)
     max_clock_ahead: float = 0.5  # s a stamp may lie in the future (clock skew); checked with the age
     max_command_rate: float = 1000.0  # messages/s per operator key (cmd/*)
@@ -199,7 +199,7 @@ class RobotService:
             query.reply(self.keys.control, reply.encode())
 
     def collect(self) -> None:
-        """Sort what arrived on the operator and sensor keys (``seiko.services.inbox``)."""
+        """Sort what arrived on the operator and sensor keys (``seiko.services.robot.inbox``)."""
         for subscriber, sort in self._channels:
             while (sample := subscriber.try_recv()) is not None:
                 sort(sample)

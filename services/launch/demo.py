@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from seiko.adapters.sim.balance import balance_rows
-from seiko.services.launch import LocalStack, add_scenario_argument, free_port, load_scenario_argument
+from seiko.services.launch.local_stack import LocalStack, add_scenario_argument, free_port, load_scenario_argument
 
 
 
@@ -85,7 +85,7 @@ def start_monitor(args: argparse.Namespace, stack: LocalStack, scenario_path: Pa
     script); nothing when no dashboard was asked for."""
     sinks = ["--save", args.rerun] if args.rerun else []
     if args.serve:
-        from seiko.services.monitor import viewer_urls
+        from seiko.services.monitor.monitor import viewer_urls
 
         grpc_port, web_port = free_port(), free_port()
         sinks += ["--serve", "--grpc-port", str(grpc_port), "--web-port", str(web_port)]

@@ -16,7 +16,7 @@ import pytest
 import rerun as rr
 
 from seiko.preset import load_preset
-from seiko.services.dashboard import (
+from seiko.services.monitor.dashboard import (
     FORCE_SCALE,
     MOVE_TOLERANCE,
     contact_drawing,

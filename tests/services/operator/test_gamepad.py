@@ -44,7 +44,7 @@ class VirtualController:
 
 
 def test_the_left_stick_moves_the_selected_hand_and_buttons_make_requests(stack):
-    from seiko.services.gamepad import PygameController, run_gamepad
+    from seiko.services.operator.gamepad import PygameController, run_gamepad
 
     stack.robot()
     observer = stack.client("observer")

@@ -1,6 +1,6 @@
 """``seiko adapter sim|can``: run an adapter process for a robot preset.
 
-``sim`` drives a simulated robot; ``can`` drives CAN joint drives (``seiko.services.adapter_can``).
+``sim`` drives a simulated robot; ``can`` drives CAN joint drives (``can_adapter``, beside this module).
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import time
 from seiko.adapters.adapter import AdapterConfig, AdapterNode
 from seiko.preset import load_preset
 from seiko.protocol import Keys
-from seiko.services import adapter_can
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services.adapter import can_adapter
 
 log = logging.getLogger("seiko.adapter")
 
@@ -25,8 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     kinds = parser.add_subparsers(dest="kind", required=True)
     sim = kinds.add_parser("sim", help="a simulated robot")
     add_sim_arguments(sim)
-    can = kinds.add_parser("can", help="CAN joint drives (any python-can interface)", description=adapter_can.__doc__.strip().split("\n\n")[0])
-    adapter_can.add_arguments(can)
+    can = kinds.add_parser("can", help="CAN joint drives (any python-can interface)", description=can_adapter.__doc__.strip().split("\n\n")[0])
+    can_adapter.add_arguments(can)
 
 
 def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,7 +48,7 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     if args.kind == "can":
-        return adapter_can.run_can(args)
+        return can_adapter.run_can(args)
     preset = load_preset(args.preset)
     robot = preset.robot()
     if args.backend == "mujoco":

@@ -49,7 +49,7 @@ def retarget(name_or_path: str, log_path: str | None, solver: str, rerun_path: s
         np.savez_compressed(log_path, **run.arrays)
         print(f"log written to {log_path}")
     if rerun_path:
-        from seiko.services.dashboard import record_run  # Rerun loads only when asked for
+        from seiko.services.monitor.dashboard import record_run  # Rerun loads only when asked for
 
         record_run(run, preset, scenario, rerun_path)
         print(f"recording written to {rerun_path}")

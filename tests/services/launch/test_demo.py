@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 pytestmark = pytest.mark.integration
-DEPLOY = Path(__file__).resolve().parents[2] / "deploy" / "zenoh"
+DEPLOY = Path(__file__).resolve().parents[3] / "deploy" / "zenoh"
 
 
 def test_the_demo_runs_the_stack_and_prints_its_summary(tmp_path):
