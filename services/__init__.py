@@ -9,7 +9,7 @@ Installed as ``seiko.services`` (the folder ``services/`` at the top of the repo
     robot/       ``seiko robot``: SEIKO at a fixed rate, its command inbox, lease and rejections
     operator/    ``seiko operator``: the Zenoh client and its inputs (scenario, keyboard, gamepad)
     adapter/     ``seiko adapter sim|can``: an adapter node for a simulated robot or CAN drives
-    monitor/     ``seiko monitor``: the Rerun dashboard
+    monitor/     ``seiko monitor``: the Rerun dashboard, its scene geometry apart from Rerun
     launch/      whole stacks on one machine: ``seiko demo``, ``seiko compare``
     tools/       ``seiko retarget`` (offline), ``seiko preset check`` and ``seiko bench``
 

@@ -2,7 +2,9 @@
 
 Everything the project logs to Rerun goes through here: ``seiko.services.monitor.monitor`` feeds a
 ``Dashboard`` live from Zenoh, ``record_run`` writes an offline ``seiko retarget`` run. (``seiko/``
-never imports Rerun.) Frames: world, z up; units SI, except where an entity name says otherwise.
+never imports Rerun.) What is drawn where — frames, arrows, pyramids, polygons — is computed
+in ``seiko.services.monitor.scene``, without Rerun; this module logs it. Frames: world, z up;
+units SI, except where an entity name says otherwise.
 
 Entities::
 
@@ -27,11 +29,6 @@ Entities::
     /states/contacts/<effector>, /states/robot, /states/lease    state lanes
     /log                              contact changes, events, rejections, faults, lease and liveliness
 
-Wrench arrows are drawn *arriving* at the contact, as the environment pushes on the robot (an
-arrow leaving the sole would be hidden inside the leg), and a friction pyramid opens from the
-contact point away from the robot, so an arrow lies inside its pyramid exactly when the force is
-inside the friction cone.
-
 Rows are buffered per entity and sent at ``flush``: several rows in one ``send_columns`` (scalars
 at 500 Hz, an offline run at once), a single row with ``log`` (the live 3D scene). Poses and
 shapes that did not change by more than MOVE_TOLERANCE are not logged again.
@@ -39,7 +36,6 @@ shapes that did not change by more than MOVE_TOLERANCE are not logged again.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,21 +44,30 @@ import pinocchio as pin
 import rerun as rr
 import rerun.blueprint as rrb
 
-from seiko.contact import ContactPhase, pyramid_friction
+from seiko.contact import ContactPhase
 from seiko.environment import Prop
 from seiko.feasibility import ContactSample, FeasibilityChecker
 from seiko.offline import RunLog
-from seiko.preset import EffectorSpec, Preset
+from seiko.preset import Preset
 from seiko.protocol import EffectorReference
 from seiko.robot import Robot
 from seiko.scenario import PoseEvent, Scenario
 from seiko.seiko_qp import contact_frame
+from seiko.services.monitor.scene import (
+    ContactDrawing,
+    Kinematics,
+    balance,
+    contact_arrows,
+    contact_ratios,
+    friction_pyramids,
+    loaded_contacts,
+    local_wrench,
+    measured_wrench_arrows,
+    quaternion_matrix,
+)
 
 APP_ID = "seiko"
 TIMELINE = "time"
-FORCE_SCALE = 5e-4  # m of arrow per N: Talos (~900 N) on one foot draws a 0.45 m arrow
-TORQUE_SCALE = 1e-2  # m of arrow per Nm
-CONE_HEIGHT = 0.12  # m, drawn height of a friction pyramid
 MOVE_TOLERANCE = 2e-4  # m, and rad-like for rotations: smaller pose changes are not re-logged
 LIVE_WINDOW = 20.0  # s of history the live time series show
 
@@ -85,141 +90,6 @@ COM_COLOR = (230, 30, 30)
 PROP_COLOR = (170, 140, 110, 90)
 
 _NATIVE_MESHES = {".stl", ".obj", ".glb", ".gltf"}
-
-
-# --- geometry of contacts and balance (pure numpy) --------------------------------------------------
-
-
-@dataclass(frozen=True)
-class ContactDrawing:
-    """One loaded contact in the world frame.
-
-    ``frame``: columns are the contact axes, z the surface normal (planes: the effector frame;
-    points: the contact frame C). ``force``, ``torque``: the wrench applied on the robot at
-    ``position`` (N, Nm; points have no torque). ``local``: the wrench in the contact frame
-    (``[f; tau]`` or ``f``). ``vertices``: the support points (a plane's CoP rectangle corners, or
-    the point itself).
-    """
-
-    name: str
-    position: np.ndarray
-    frame: np.ndarray
-    force: np.ndarray
-    torque: np.ndarray
-    local: np.ndarray
-    friction: float
-    vertices: np.ndarray
-
-
-def contact_drawing(
-    spec: EffectorSpec, wrench: np.ndarray, position: np.ndarray, rotation: np.ndarray, contact_rotation: np.ndarray
-) -> ContactDrawing:
-    """A contact from its wire wrench: planes ``[f; tau]`` local to the effector frame ``rotation``
-    (world ``R f``, ``R tau``); points the world force, with ``contact_rotation`` the frame C."""
-    wrench = np.asarray(wrench, dtype=float)
-    if spec.is_plane:
-        half_x, half_y = spec.cop_half_size
-        corners = np.array([[half_x, half_y, 0.0], [-half_x, half_y, 0.0], [-half_x, -half_y, 0.0], [half_x, -half_y, 0.0]])
-        return ContactDrawing(
-            spec.name, position, rotation, rotation @ wrench[:3], rotation @ wrench[3:], wrench,
-            pyramid_friction(spec), position + corners @ rotation.T,
-        )
-    return ContactDrawing(
-        spec.name, position, contact_rotation, wrench, np.zeros(3), contact_rotation.T @ wrench,
-        pyramid_friction(spec), position[None, :],
-    )
-
-
-def contact_ratios(spec: EffectorSpec, local: np.ndarray) -> tuple[float, float]:
-    """``(friction, cop)`` ratios of a local wrench: ``‖f_t‖ / (mu_c f_z)`` against the usable
-    Coulomb cone (``mu_c`` = friction safety factor x mu) and, for
-    planes, ``max(|tau_y| / (X f_z), |tau_x| / (Y f_z))`` (NaN when unloaded; 0 CoP for points)."""
-    fz = float(local[2])
-    if fz <= 1e-9:
-        return math.nan, math.nan
-    friction = math.hypot(local[0], local[1]) / (spec.coulomb_friction * fz)
-    if not spec.is_plane:
-        return float(friction), 0.0
-    half_x, half_y = spec.cop_half_size
-    return float(friction), float(max(abs(local[4]) / (half_x * fz), abs(local[3]) / (half_y * fz)))
-
-
-def friction_pyramid(position: np.ndarray, frame: np.ndarray, mu: float, height: float = CONE_HEIGHT) -> list[np.ndarray]:
-    """Line strips of the pyramid ``|f_x|, |f_y| <= mu f_z`` drawn behind the contact surface:
-    apex at ``position``, edges along ``-frame @ (+-mu, +-mu, 1)``, cut at ``height`` (m)."""
-    base = np.array([[mu, mu, 1.0], [-mu, mu, 1.0], [-mu, -mu, 1.0], [mu, -mu, 1.0]]) * height
-    corners = position - base @ frame.T
-    strips = [np.stack([position, corner]) for corner in corners]
-    strips.append(np.vstack([corners, corners[:1]]))
-    return strips
-
-
-def convex_hull_2d(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull of 2D points (Andrew's monotone chain); collinear points dropped."""
-    unique = sorted({(round(float(x), 9), round(float(y), 9)) for x, y in np.asarray(points, dtype=float)})
-    if len(unique) <= 2:
-        return np.array(unique, dtype=float).reshape(-1, 2)
-
-    def half(sequence: list[tuple[float, float]]) -> list[tuple[float, float]]:
-        chain: list[tuple[float, float]] = []
-        for p in sequence:
-            # Pop while the last turn is clockwise or straight (cross product <= 0).
-            while len(chain) >= 2 and (
-                (chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1]) - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])
-            ) <= 1e-12:
-                chain.pop()
-            chain.append(p)
-        return chain
-
-    lower, upper = half(unique), half(unique[::-1])
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def support_polygon(contacts: list[ContactDrawing]) -> tuple[np.ndarray, float] | None:
-    """The closed outline (k+1 x 3) of the convex hull of the contacts' support points projected
-    on the horizontal plane at the lowest one's height, and that height (m); ``None`` without
-    contacts. For coplanar horizontal contacts it is the static support polygon."""
-    if not contacts:
-        return None
-    vertices = np.vstack([c.vertices for c in contacts])
-    ground = float(vertices[:, 2].min())
-    hull = convex_hull_2d(vertices[:, :2])
-    outline = np.column_stack([hull, np.full(len(hull), ground)])
-    return np.vstack([outline, outline[:1]]), ground
-
-
-# --- kinematics for drawing ------------------------------------------------------------------------
-
-
-class Kinematics:
-    """Forward kinematics of the robot for drawing: geometry placements, effector frames, CoM.
-
-    It keeps its own Pinocchio data; everything is in the world frame.
-    """
-
-    def __init__(self, robot: Robot, effectors: tuple[EffectorSpec, ...]) -> None:
-        if robot.visual_model is None:
-            raise ValueError("the dashboard needs the robot's visual model (Preset.robot(with_visuals=True))")
-        self.model = robot.model
-        self.data = robot.model.createData()
-        self.visual = robot.visual_model
-        self.geometry_data = pin.GeometryData(self.visual)
-        self.frame_ids = {e.name: robot.frame_id(e.frame) for e in effectors}
-        self.com = np.zeros(3)
-
-    def update(self, q: np.ndarray) -> None:
-        self.com = pin.centerOfMass(self.model, self.data, q, False).copy()  # also runs forward kinematics
-        pin.updateFramePlacements(self.model, self.data)
-        pin.updateGeometryPlacements(self.model, self.data, self.visual, self.geometry_data)
-
-    def geometry_poses(self) -> tuple[np.ndarray, np.ndarray]:
-        """Translations (G x 3) and rotations (G x 3 x 3) of every visual geometry."""
-        placements = self.geometry_data.oMg
-        return (np.array([m.translation for m in placements]), np.array([m.rotation for m in placements]))
-
-    def frame(self, effector: str) -> tuple[np.ndarray, np.ndarray]:
-        placement = self.data.oMf[self.frame_ids[effector]]
-        return placement.translation.copy(), placement.rotation.copy()
 
 
 # --- buffered rows ---------------------------------------------------------------------------------------
@@ -499,39 +369,33 @@ class Dashboard:
         kin = self.kinematics
         kin.update(q)
         self._poses("/world/robot", time, *kin.geometry_poses())
-        contacts = []
         for e in effectors:
             position, rotation = kin.frame(e.name)
             self._draw(f"/world/targets/{e.name}/achieved", rr.Transform3D, time, translation=position, mat3x3=rotation)
             self._draw(f"/world/targets/{e.name}/filtered", rr.Transform3D, time,
                        translation=e.target_position, mat3x3=quaternion_matrix(e.target_orientation))
-            if e.phase is not ContactPhase.DISABLED:
-                spec = self.preset.effector(e.name)
-                contact_rotation = quaternion_matrix(e.contact_orientation)
-                contacts.append(contact_drawing(spec, e.wrench, position, rotation, contact_rotation))
+        contacts = loaded_contacts(kin, self.preset, effectors)
         self.contacts(time, contacts)
         self.balance(time, kin.com, contacts)
         return contacts
 
     def contacts(self, time: float, contacts: list[ContactDrawing]) -> None:
         """Force and torque arrows ending at each contact point, and the friction pyramids."""
-        forces = [c.force * FORCE_SCALE for c in contacts]
+        forces, torques = contact_arrows(contacts)
         self._draw("/world/contacts/forces", rr.Arrows3D, time, ("origins", "vectors"),
-                   origins=[c.position - f for c, f in zip(contacts, forces)], vectors=forces)
-        planes = [c for c in contacts if np.any(c.torque)]
-        torques = [c.torque * TORQUE_SCALE for c in planes]
+                   origins=forces.origins, vectors=forces.vectors)
         self._draw("/world/contacts/torques", rr.Arrows3D, time, ("origins", "vectors"),
-                   origins=[c.position - t for c, t in zip(planes, torques)], vectors=torques)
-        strips = [strip for c in contacts for strip in friction_pyramid(c.position, c.frame, c.friction)]
-        self._draw("/world/contacts/cones", rr.LineStrips3D, time, ("strips",), strips=strips)
+                   origins=torques.origins, vectors=torques.vectors)
+        self._draw("/world/contacts/cones", rr.LineStrips3D, time, ("strips",), strips=friction_pyramids(contacts))
 
     def balance(self, time: float, com: np.ndarray, contacts: list[ContactDrawing]) -> None:
-        support = support_polygon(contacts)
-        ground = support[1] if support else 0.0
-        projection = np.array([com[0], com[1], ground])
-        self._draw("/world/balance/com", rr.Points3D, time, ("positions",), positions=[com, projection])
-        self._draw("/world/balance/com_line", rr.LineStrips3D, time, ("strips",), strips=[np.stack([com, projection])])
-        self._draw("/world/balance/support", rr.LineStrips3D, time, ("strips",), strips=[support[0]] if support else [])
+        """The CoM, the vertical through it down to the support plane, and the support polygon."""
+        drawn = balance(com, contacts)
+        self._draw("/world/balance/com", rr.Points3D, time, ("positions",), positions=[drawn.com, drawn.projection])
+        self._draw("/world/balance/com_line", rr.LineStrips3D, time, ("strips",),
+                   strips=[np.stack([drawn.com, drawn.projection])])
+        self._draw("/world/balance/support", rr.LineStrips3D, time, ("strips",),
+                   strips=[drawn.support] if drawn.support is not None else [])
 
     def measured(self, time: float, q: np.ndarray) -> None:
         """The ghost: the measured configuration (full q, Pinocchio order)."""
@@ -542,15 +406,10 @@ class Dashboard:
     def measured_wrenches(self, time: float, q: np.ndarray, wrenches: dict[str, tuple[bool, np.ndarray]]) -> None:
         """Measured external wrenches ``{effector: (local, [f; tau])}`` drawn at the effector
         frames of ``q``; ``local`` wrenches are in the effector frame, the others in world axes."""
-        kin = self.kinematics
-        kin.update(q)
-        origins, vectors = [], []
-        for name, (local, wrench) in wrenches.items():
-            position, rotation = kin.frame(name)
-            vector = (rotation @ wrench[:3] if local else wrench[:3]) * FORCE_SCALE
-            origins.append(position - vector)
-            vectors.append(vector)
-        self._draw("/world/contacts/measured", rr.Arrows3D, time, ("origins", "vectors"), origins=origins, vectors=vectors)
+        self.kinematics.update(q)
+        arrows = measured_wrench_arrows(self.kinematics, wrenches)
+        self._draw("/world/contacts/measured", rr.Arrows3D, time, ("origins", "vectors"),
+                   origins=arrows.origins, vectors=arrows.vectors)
 
     def target_pose(self, time: float, name: str, kind: str, position: np.ndarray, orientation: np.ndarray) -> None:
         """The ``kind`` ("filtered", "achieved") pose of a target without a robot frame, such as a
@@ -575,10 +434,7 @@ class Dashboard:
         normal, friction, cop = [], [], {}
         for e in effectors:
             spec = self.preset.effector(e.name)
-            if e.phase is ContactPhase.DISABLED:
-                local = np.zeros(3)
-            else:
-                local = e.wrench if spec.is_plane else quaternion_matrix(e.contact_orientation).T @ e.wrench
+            local = local_wrench(spec, e)
             normal.append(float(local[2]))
             friction_ratio, cop[e.name] = contact_ratios(spec, local)
             friction.append(friction_ratio)
@@ -623,10 +479,6 @@ def mesh_archetype(geometry: pin.GeometryObject, color: tuple[int, ...] | None):
     if kind == "Capsule":
         return rr.Capsules3D(lengths=[2 * shape.halfLength], radii=[shape.radius], colors=rgba)
     return None
-
-
-def quaternion_matrix(xyzw: np.ndarray) -> np.ndarray:
-    return pin.Quaternion(np.asarray(xyzw, dtype=float)).normalized().toRotationMatrix()
 
 
 # --- an offline run --------------------------------------------------------------------------------------

@@ -1,9 +1,8 @@
-"""The Rerun dashboard: contact and balance geometry, and an offline run written by ``seiko retarget
---rerun`` read back with Rerun's own reader (``rerun.chunk.RrdReader``)."""
+"""The Rerun dashboard: an offline run written by ``seiko retarget --rerun`` read back with Rerun's
+own reader (``rerun.chunk.RrdReader``). The geometry it draws is tested in ``test_scene.py``."""
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 from collections import defaultdict
@@ -16,15 +15,8 @@ import pytest
 import rerun as rr
 
 from seiko.preset import load_preset
-from seiko.services.monitor.dashboard import (
-    FORCE_SCALE,
-    MOVE_TOLERANCE,
-    contact_drawing,
-    contact_ratios,
-    convex_hull_2d,
-    friction_pyramid,
-    support_polygon,
-)
+from seiko.services.monitor.dashboard import MOVE_TOLERANCE
+from seiko.services.monitor.scene import FORCE_SCALE
 
 TALOS = load_preset("talos")
 
@@ -92,59 +84,6 @@ def read_recording(path: Path) -> Recording:
         for name in list(columns):
             columns[name] = [columns[name][i] for i in order]
     return Recording(dict(rows), dict(static), len(reader.blueprints()))
-
-
-# --- geometry ------------------------------------------------------------------------------------------
-
-
-def test_convex_hull_drops_interior_and_collinear_points():
-    points = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5], [0.5, 0.0], [0.2, 0.7]])
-    hull = convex_hull_2d(points)
-    assert hull.tolist() == [[0, 0], [1, 0], [1, 1], [0, 1]]  # counter-clockwise from the lowest
-    assert convex_hull_2d(np.array([[0, 0], [1, 1], [2, 2]])).tolist() == [[0, 0], [2, 2]]
-
-
-def test_support_polygon_of_two_feet_and_the_com_inside_it():
-    left, right = TALOS.effector("left_foot"), TALOS.effector("right_foot")
-    feet = [
-        contact_drawing(left, np.array([0, 0, 450.0, 0, 0, 0]), np.array([0.0, 0.085, 0.0]), np.eye(3), np.eye(3)),
-        contact_drawing(right, np.array([0, 0, 450.0, 0, 0, 0]), np.array([0.0, -0.085, 0.0]), np.eye(3), np.eye(3)),
-    ]
-    outline, ground = support_polygon(feet)
-    half_x, half_y = left.cop_half_size
-    assert ground == 0.0 and np.allclose(outline[0], outline[-1]) and len(outline) == 5
-    assert np.allclose(outline[:, :2].min(axis=0), [-half_x, -0.085 - half_y])
-    assert np.allclose(outline[:, :2].max(axis=0), [half_x, 0.085 + half_y])
-    assert support_polygon([]) is None
-
-
-def test_plane_wrenches_are_rotated_to_the_world_and_points_to_their_contact_frame():
-    foot = TALOS.effector("left_foot")
-    tilted = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)  # local z along world -y
-    wrench = np.array([10.0, 0.0, 400.0, 1.0, -2.0, 0.5])
-    plane = contact_drawing(foot, wrench, np.zeros(3), tilted, np.eye(3))
-    assert np.allclose(plane.force, tilted @ wrench[:3]) and np.allclose(plane.torque, tilted @ wrench[3:])
-    assert plane.local[2] == 400.0 and plane.vertices.shape == (4, 3)
-    friction, cop = contact_ratios(foot, wrench)
-    half_x, half_y = foot.cop_half_size
-    # Against the usable Coulomb cone (the safety factor times μ), on the tangential norm.
-    assert friction == pytest.approx(10.0 / (foot.friction_safety * foot.friction * 400.0))
-    assert cop == pytest.approx(max(2.0 / (half_x * 400.0), 1.0 / (half_y * 400.0)))
-    hand = TALOS.effector("left_hand")
-    wall = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], float)  # C: z = -x (the wall's normal)
-    point = contact_drawing(hand, np.array([-50.0, 3.0, 0.0]), np.array([0.45, 0.3, 1.0]), np.eye(3), wall)
-    assert point.local[2] == pytest.approx(50.0) and not np.any(point.torque)
-    assert all(math.isnan(r) for r in contact_ratios(hand, np.zeros(3)))
-
-
-def test_friction_pyramid_edges_lie_on_the_cone_behind_the_surface():
-    frame = np.eye(3)
-    strips = friction_pyramid(np.array([0.0, 0.0, 0.0]), frame, mu=0.5, height=0.1)
-    assert len(strips) == 5 and strips[-1].shape == (5, 3)
-    for edge in strips[:4]:
-        direction = edge[1] - edge[0]
-        assert direction[2] == pytest.approx(-0.1)  # drawn below the contact, away from the robot
-        assert abs(direction[0]) == pytest.approx(0.5 * 0.1) and abs(direction[1]) == pytest.approx(0.5 * 0.1)
 
 
 # --- an offline run -----------------------------------------------------------------------------------------

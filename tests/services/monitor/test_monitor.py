@@ -17,7 +17,7 @@ import pytest
 
 from seiko.preset import load_preset
 from seiko.protocol import EffectorCommand, PoseMode
-from seiko.services.monitor.dashboard import FORCE_SCALE
+from seiko.services.monitor.scene import FORCE_SCALE
 from test_dashboard import read_recording
 
 pytestmark = pytest.mark.integration
