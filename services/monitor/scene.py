@@ -31,7 +31,7 @@ TORQUE_SCALE = 1e-2  # m of arrow per Nm
 CONE_HEIGHT = 0.12  # m, drawn height of a friction pyramid
 
 
-# --- contacts and balance (pure numpy) -----------------------------------------------------------------
+# --- contacts and balance -----------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
