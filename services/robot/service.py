@@ -1,0 +1,690 @@
+"""``seiko robot``: the robot-side service — SEIKO at a fixed rate behind Zenoh.
+
+Each tick (default 500 Hz): take the operator's commands (sorted as they arrive by
+``seiko.services.robot.inbox``: the lease holder's, with its token, within a rate limit), validate them
+(decodable, newer than the last one, fresh and not from the future, known effectors, finite,
+unit quaternions, sane magnitudes — anything else is rejected and counted per reason on
+``status``), apply the newest, step the retargeter, check the result with the independent
+feasibility check, publish it on ``reference`` — or, on any fault, publish the last feasible
+reference again and continue from its state. ``status`` goes out at ~20 Hz; ``info`` and
+``control`` (the operator lease, ``seiko.services.robot.lease``) are queryables.
+
+Safety: one operator commands at a time; losing the lease holder (its liveliness token
+disappears: killed, crashed, or frozen past its lease) or its commands going stale freezes every
+target at the current feasible pose. Measured wrenches and joint states are validated too.
+Nothing that arrives over the network can raise out of the loop or put a non-finite number into
+SEIKO's state.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import zenoh
+
+from seiko.feasibility import FeasibilityChecker, WorstMargins
+from seiko.preset import Preset, load_preset
+from seiko.protocol import (
+    ContactCommand,
+    ControlAction,
+    ControlReply,
+    ControlRequest,
+    EffectorCommands,
+    EffectorReference,
+    EffectorStatus,
+    JointState,
+    Keys,
+    Kind,
+    PoseMode,
+    ProtocolError,
+    Reference,
+    Sequencer,
+    Status,
+    Wrench,
+    WrenchFrame,
+    encode_info,
+)
+from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
+from seiko.retargeter import Retargeter
+from seiko.services import session as zsession
+from seiko.services import summary as summaries
+from seiko.services.robot.inbox import Inbox, Received
+from seiko.services.robot.lease import Lease
+from seiko.services.robot.rejections import Rejections
+
+log = logging.getLogger("seiko.robot")
+
+JOINT_RANGE_SLACK = 0.2  # rad beyond the URDF range a measured joint may be (encoder past a soft stop)
+INBOX_RING = 4096  # messages per operator key between two drains (0.25 ms apart): more is a flood
+
+
+@dataclass
+class RobotConfig:
+    preset: str = "talos"
+    robot_id: str = "robot"
+    rate: float = 500.0  # Hz
+    init_timeout: float = 1.0  # s to wait for a measured joint state at start
+    command_timeout: float = 0.5  # s without a command from the lease holder: targets freeze
+    lease_timeout: float = 2.0  # s without one: the lease ends (seiko.services.robot.lease)
+    max_command_age: float = 0.5  # s; older stamps are stale (needs synced clocks; 0 disables)
+    max_clock_ahead: float = 0.5  # s a stamp may lie in the future (clock skew); checked with the age
+    max_command_rate: float = 1000.0  # messages/s per operator key (cmd/*)
+    velocity_timeout: float = 0.1  # s a streamed velocity keeps acting after its message
+    status_rate: float = 20.0  # Hz
+    solver: str = "daqp"
+    dt_ahead: float = 0.006  # s
+    summary_path: str | None = None
+    plain_ik: bool = False  # UNSAFE baseline: no feasibility constraints and no check
+    align_to_commands: bool = True  # lock the tick phase to the operator's command stream
+    admittance: bool = True  # measured wrenches on free effectors move them (seiko.admittance)
+    wrench_timeout: float = 0.1  # s after which a measured wrench no longer acts
+    # Lock-step with a simulator: one tick per measured joint state instead of the clock, so
+    # that SEIKO and the simulated robot advance together whatever the machine's load.
+    lockstep: bool = False
+    # SCHED_FIFO priority of the control loop's thread (0: leave the scheduler alone): it then
+    # preempts everything else the machine runs, its own Zenoh threads included. Needs
+    # CAP_SYS_NICE (root, or `setcap cap_sys_nice+ep`, or a systemd unit's CPUSchedulingPolicy).
+    realtime_priority: int = 50
+
+
+class RobotService:
+    def __init__(self, config: RobotConfig, session: zenoh.Session, preset: Preset | None = None) -> None:
+        self.config = config
+        self.session = session
+        self.preset = preset or load_preset(config.preset)
+        self.keys = Keys(config.robot_id)
+        self.retargeter = Retargeter(self.preset, solver=config.solver, dt_ahead=config.dt_ahead)
+        self.robot = self.retargeter.robot
+        if config.plain_ik:
+            log.warning("PLAIN IK MODE: no balance, torque or contact constraints and no feasibility check. "
+                        "For comparisons in simulation only.")
+            self.retargeter.seiko.set_plain_ik(True)
+        self.effector_names = set(self.retargeter.effector_names)
+        self.checker = FeasibilityChecker(self.robot, com_margin=self.preset.support.com_margin)
+        # One sequence per key (reference, status, control): a gap in a stream's seq is what a
+        # receiver missed of it.
+        self.sequencers = {kind: Sequencer(f"robot/{config.robot_id}") for kind in (Kind.REFERENCE, Kind.STATUS, Kind.CONTROL_REPLY)}
+        self.lease = Lease(config.lease_timeout)
+        self.rejections = Rejections()
+        self.inbox = Inbox(self.lease, self.rejections, self.effector_names, config.max_command_rate)
+        self.events: list[str] = []
+        self.faults: list[str] = []
+        self.fault_count = 0
+        self.state = "initializing"
+        self.last_seq: dict[tuple[str, str], int] = {}
+        self.last_command: EffectorCommands | None = None
+        self.last_command_time = -np.inf  # perf_counter of the newest accepted command
+        self.frozen = True
+        self.last_feasible: Reference | None = None
+        self.joint_state: JointState | None = None  # the newest valid measurement
+        self._tick_start = time.perf_counter()
+        self.published = 0
+        self.step_times: deque[float] = deque(maxlen=200_000)
+        self.command_ages: deque[float] = deque(maxlen=200_000)  # s from send stamp to the tick applying it
+        self.publish_delays: deque[float] = deque(maxlen=200_000)  # s from tick start to reference put
+        self.solve_times: deque[float] = deque(maxlen=200_000)
+        self.worst = WorstMargins()
+        self.infeasible = 0
+        self.loop = RateLoop(config.rate)
+        self.aligner = PhaseAligner(1.0 / config.rate)
+
+        s, k, inbox = session, self.keys, self.inbox
+        # Operator keys arrive in Zenoh-side ring buffers (no Python per message on arrival) that
+        # the loop drains while it waits for its tick: a stranger's flood costs a header read per
+        # message in otherwise idle time, not a Python callback contending with the loop.
+        ring = zenoh.handlers.RingChannel(INBOX_RING)
+        self._channels = [
+            (s.declare_subscriber(k.cmd_effectors, ring), inbox.on_effector_commands),
+            (s.declare_subscriber(k.cmd_contacts, zenoh.handlers.RingChannel(INBOX_RING)), inbox.on_contact_command),
+            (s.declare_subscriber(k.cmd_base_wrench, zenoh.handlers.RingChannel(INBOX_RING)), inbox.on_base_wrench),
+            (s.declare_subscriber(k.wrench_all, zenoh.handlers.RingChannel(INBOX_RING)), inbox.on_wrench),
+        ]
+        # Joint states wake the lock-step loop: a callback.
+        self._joints_sub = s.declare_subscriber(k.joints_state, inbox.on_joint_state)
+        self._wrenches: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
+        self._reference_pub = zsession.declare_publisher(s, k.reference, "reference")
+        self._status_pub = zsession.declare_publisher(s, k.status, "status")
+        self._info_queryable = s.declare_queryable(k.info, self._on_info)
+        self._control_queryable = s.declare_queryable(k.control, self._on_control)
+        self._liveliness_sub = s.liveliness().declare_subscriber(
+            k.alive_role("operator"), self._on_liveliness, history=True
+        )
+        self._token = s.liveliness().declare_token(k.alive("robot", config.robot_id))
+
+    # --- callbacks (zenoh threads) ---------------------------------------------------------------
+
+    def reject(self, reason: str) -> None:
+        self.rejections.add(reason)
+
+    def _on_info(self, query: zenoh.Query) -> None:
+        with query:
+            query.reply(self.keys.info, encode_info(self.info()))
+
+    def _on_control(self, query: zenoh.Query) -> None:
+        """Acquire or release the lease; every request gets a ControlReply, a malformed one too."""
+        with query:
+            try:
+                if query.payload is None:
+                    raise ProtocolError("empty control request")
+                request = ControlRequest.decode(query.payload.to_bytes())
+            except ProtocolError as error:
+                reason = f"malformed control request: {error}"
+                self.reject(reason)
+                reply = ControlReply(self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), False, self.lease.current() or "", reason)
+                query.reply(self.keys.control, reply.encode())
+                return
+            header, token = request.header, 0
+            if request.action is ControlAction.ACQUIRE:
+                granted, reason, token = self.lease.acquire(header.sender, header.lease)
+                if granted:
+                    # A (re)started operator counts its sequence numbers from 1 again.
+                    for key in [k for k in self.last_seq if k[0] == header.sender]:
+                        del self.last_seq[key]
+            else:
+                granted, reason = self.lease.release(header.sender, header.lease)
+            if not granted:
+                self.reject(f"control {request.action.name.lower()} from {header.sender or '?'}: {reason}")
+            reply = ControlReply(
+                self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), granted, self.lease.current() or "", reason, token
+            )
+            query.reply(self.keys.control, reply.encode())
+
+    def collect(self) -> None:
+        """Sort what arrived on the operator and sensor keys (``seiko.services.robot.inbox``)."""
+        for subscriber, sort in self._channels:
+            while (sample := subscriber.try_recv()) is not None:
+                sort(sample)
+        self.inbox.flush()
+
+    def _on_liveliness(self, sample: zenoh.Sample) -> None:
+        identity = str(sample.key_expr).rsplit("/", 1)[-1]
+        self.lease.liveliness(identity, sample.kind == zenoh.SampleKind.PUT)
+
+    # --- description ---------------------------------------------------------------------------
+
+    def info(self) -> dict:
+        robot, preset = self.robot, self.preset
+        limits = robot.limits
+        return {
+            "robot_id": self.config.robot_id,
+            "preset": preset.name,
+            "description": preset.description,
+            "urdf": str(robot.urdf_path),
+            "floating_base": robot.floating_base,
+            "nq": robot.nq,
+            "nv": robot.nv,
+            "joint_names": robot.joint_names,
+            "effectors": [
+                {"name": e.name, "frame": e.frame, "contact": e.contact, "enabled_at_start": e.enabled}
+                for e in preset.effectors
+            ],
+            "limits": limits.as_dict(),
+            "rate_hz": self.config.rate,
+            "dt_ahead": self.config.dt_ahead,
+        }
+
+    # --- the loop ----------------------------------------------------------------------------------
+
+    def initialize(self) -> None:
+        """Start SEIKO from the first valid measured joint state, or the default posture."""
+        deadline = time.perf_counter() + self.config.init_timeout
+        while time.perf_counter() < deadline and self.joint_state is None:
+            if self.inbox.joint_state_arrived.wait(0.005):
+                self.inbox.joint_state_arrived.clear()
+                self.poll_joint_state()
+        joints = self.joint_state.positions if self.joint_state is not None else None
+        ok = self.retargeter.reset(joints)
+        source = "measured joint state" if joints is not None else "the preset's default posture"
+        self.events.append(f"initialized from {source}")
+        if not ok:
+            self.faults.append(f"reset: {self.retargeter.fault}")
+        log.info("SEIKO initialized from %s (%s)", source, "ok" if ok else self.retargeter.fault)
+        self.retargeter.freeze()
+        self.state = "frozen"
+
+    def run(self, stop: threading.Event) -> dict:
+        self.initialize()
+        if self.config.realtime_priority:
+            self.events.append(realtime_priority(self.config.realtime_priority))
+        if self.config.lockstep:
+            self.inbox.joint_state_arrived.set()  # answer the state SEIKO started from: the simulator waits for it
+        dt = 1.0 / self.config.rate
+        status_every = max(1, int(round(self.config.rate / self.config.status_rate)))
+        self.loop = RateLoop(self.config.rate)
+        log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
+        while not stop.is_set():
+            if self.config.lockstep:
+                # The simulator's next state is the tick (it waits for this reference to step).
+                if not self._wait_for_state(0.1):
+                    continue
+                self._tick_start = self.loop.mark()
+            else:
+                self._tick_start = self.loop.wait(poll=self.collect)
+                if self.config.align_to_commands:
+                    self.loop.shift(self.aligner.shift())
+            try:
+                self.tick(dt)
+            except Exception as error:  # noqa: BLE001 - the loop must never die
+                log.exception("tick failed")
+                self.fault(f"internal error {type(error).__name__}: {error}")
+                self.publish_held()
+            if self.loop.ticks % status_every == 0:
+                try:
+                    self.publish_status()
+                except Exception:  # noqa: BLE001
+                    log.exception("status publication failed")
+        return self.summary()
+
+    def _wait_for_state(self, timeout: float) -> bool:
+        """Lock-step: until the simulator's next state arrives (False after ``timeout`` s),
+        sorting what arrives meanwhile, so that commands do not pile up in Zenoh's buffers."""
+        deadline = time.perf_counter() + timeout
+        while not self.inbox.joint_state_arrived.wait(0.0005):
+            self.collect()
+            if time.perf_counter() > deadline:
+                return False
+        self.inbox.joint_state_arrived.clear()
+        return True
+
+    def tick(self, dt: float) -> None:
+        now = time.perf_counter()
+        self.collect()
+        self.poll_joint_state()
+        self.poll_contacts()
+        self.poll_base_wrench()
+        fresh = self.poll_effector_commands()
+        if fresh is not None:
+            self.command_ages.append(time.time() - fresh.header.stamp)
+        self.lease.expire_idle(now)
+        for change in self.lease.drain_changes():
+            self.events.append(change)
+            log.info("%s", change)
+        holder = self.lease.current()
+        stale = now - self.last_command_time > self.config.command_timeout
+        if holder is None or stale:
+            if not self.frozen:
+                self.retargeter.freeze()
+                self.frozen = True
+                reason = "no lease holder" if holder is None else f"no command from {holder} for {self.config.command_timeout:.2f} s"
+                self.events.append(f"targets frozen: {reason}")
+        elif fresh is not None:
+            if self.frozen:
+                self.events.append(f"commands from {holder} resumed")
+            self.frozen = False
+            self.apply_poses(fresh)
+        if not self.frozen and self.last_command is not None and now - self.last_command_time < self.config.velocity_timeout:
+            self.apply_rates(self.last_command)
+        self.poll_wrenches(now)
+
+        published = self.retargeter.snapshot()  # the state of the last reference sent
+        start = time.perf_counter()
+        result = self.retargeter.update(dt, prepare_next=False)
+        self.step_times.append(time.perf_counter() - start)
+        self.solve_times.append(result.timings.solve)
+        self.events.extend(result.events)
+        if not result.ok:
+            self.fault(result.fault or "step failed")
+            self.publish_held()
+            return
+        report = self.checker.check(
+            self.retargeter.seiko.q, self.retargeter.seiko.tau, self.retargeter.contact_samples(),
+            self.retargeter.base_wrench,
+        )
+        if not report.feasible and not self.config.plain_ik:
+            self.infeasible += 1
+            self.fault("feasibility check failed: " + report.summary())
+            # Continue from what was published, so the next reference follows on from it.
+            self.retargeter.restore(published)
+            self.publish_held()
+            return
+        self.worst.add(report)
+        self.state = "frozen" if self.frozen else "running"
+        reference = self.make_reference()
+        self.last_feasible = reference
+        self._reference_pub.put(reference.encode())
+        self.publish_delays.append(time.perf_counter() - now)
+        self.published += 1
+        # Off the command-to-reference path: the next QP's kinematics and equilibrium terms.
+        self.retargeter.prepare(dt)
+
+    def fault(self, message: str) -> None:
+        self.fault_count += 1
+        self.state = "holding"
+        if not self.faults or self.faults[-1] != message:
+            self.faults.append(message)
+            log.warning("%s", message)
+
+    def publish_held(self) -> None:
+        if self.last_feasible is None:
+            return
+        held = self.last_feasible
+        held.header = self.sequencers[Kind.REFERENCE].header(Kind.REFERENCE)
+        held.v = np.zeros_like(held.v)
+        self._reference_pub.put(held.encode())
+        self.published += 1
+
+    def make_reference(self) -> Reference:
+        ref = self.retargeter.reference()
+        command = self.last_command
+        effectors = []
+        for name, effector in self.retargeter.seiko.effectors.items():
+            contact_frame = effector.target_rotation if effector.is_plane else effector.contact_rotation
+            effectors.append(
+                EffectorReference(
+                    name,
+                    ref.phases[name],
+                    ref.wrenches[name],
+                    ref.targets[name][0],
+                    pin.Quaternion(ref.targets[name][1]).coeffs(),
+                    pin.Quaternion(contact_frame).coeffs(),
+                )
+            )
+        return Reference(
+            self.sequencers[Kind.REFERENCE].header(Kind.REFERENCE),
+            command.header.seq if command else 0,
+            command.header.stamp if command else 0.0,
+            ref.q, ref.v, ref.tau, ref.joint_positions_ahead, effectors, ref.base_wrench,
+        )
+
+    # --- commands ----------------------------------------------------------------------------------
+
+    def _accept(self, received: Received, key: str) -> bool:
+        """The checks the loop makes on a kept operator message: order and time."""
+        header = received.header
+        last = self.last_seq.get((header.sender, key), 0)
+        if header.seq <= last:
+            self.reject(f"{key} from {header.sender}: out of order (seq {header.seq} after {last})")
+            return False
+        return self._fresh(header, f"{key} from {header.sender}")
+
+    def _fresh(self, header, what: str) -> bool:
+        """A stamp neither stale nor in the future (when clocks are trusted: max_command_age > 0)."""
+        if self.config.max_command_age <= 0:
+            return True
+        age = time.time() - header.stamp
+        if age > self.config.max_command_age:
+            self.reject(f"{what}: stale ({age * 1e3:.0f} ms old)")
+            return False
+        if age < -self.config.max_clock_ahead:
+            self.reject(f"{what}: stamped {-age:.3g} s in the future (clocks out of sync?)")
+            return False
+        return True
+
+    def poll_effector_commands(self) -> EffectorCommands | None:
+        """The newest valid effector command of the lease holder since the last tick, if any."""
+        received = self.inbox.effector_command()
+        if received is None or not self._accept(received, "cmd/effectors"):
+            return None
+        try:
+            message = EffectorCommands.decode(received.payload)
+        except ProtocolError as error:
+            self.reject(f"invalid cmd/effectors: {error}")
+            return None
+        unknown = [c.name for c in message.commands if c.name not in self.effector_names]
+        if unknown:
+            self.reject(f"cmd/effectors: unknown effector {unknown[0][:64]!r}")
+            return None
+        self.last_seq[(message.header.sender, "cmd/effectors")] = message.header.seq
+        self.last_command = message
+        self.last_command_time = time.perf_counter()
+        self.aligner.observe(max(0.0, self._tick_start - received.arrival))
+        return message
+
+    def poll_contacts(self) -> None:
+        for received in self.inbox.contact_commands():
+            if not self._accept(received, "cmd/contacts"):
+                continue
+            header = received.header
+            try:
+                command = ContactCommand.decode(received.payload)
+            except ProtocolError as error:
+                self.reject(f"invalid cmd/contacts: {error}")
+                continue
+            self.last_seq[(header.sender, "cmd/contacts")] = header.seq
+            if command.effector not in self.effector_names:
+                self.reject(f"cmd/contacts: unknown effector {command.effector[:64]!r}")
+                continue
+            action = command.action
+            reason = self.retargeter.request_contact(command.effector, action)
+            if reason:
+                self.reject(f"{action.value} {command.effector}: {reason}")
+            else:
+                self.events.append(f"{action.value} {command.effector} requested by {header.sender}")
+
+    def poll_base_wrench(self) -> None:
+        """The operator's known external base wrench (a payload, a tether): lease holder only."""
+        for received in self.inbox.base_wrenches():
+            if not self._accept(received, "cmd/base_wrench"):
+                continue
+            header = received.header
+            try:
+                message = Wrench.decode(received.payload)
+            except ProtocolError as error:
+                self.reject(f"invalid cmd/base_wrench: {error}")
+                continue
+            self.last_seq[(header.sender, "cmd/base_wrench")] = header.seq
+            wrench = message.wrench
+            if message.frame is WrenchFrame.LOCAL:
+                rotation = pin.Quaternion(self.retargeter.seiko.q[3:7]).toRotationMatrix()
+                wrench = np.concatenate((rotation @ wrench[:3], rotation @ wrench[3:]))
+            reason = self.retargeter.set_base_wrench(wrench)
+            if reason:
+                self.reject(f"cmd/base_wrench: {reason}")
+            else:
+                self.events.append(f"base wrench {np.round(wrench, 1).tolist()} set by {header.sender}")
+
+    def poll_joint_state(self) -> None:
+        """Validate the newest measured joint state: the right size, finite, within the joints'
+        range (URDF limits, with slack for encoders past a soft stop) and plausible speeds."""
+        received = self.inbox.joint_state()
+        if received is None:
+            return
+        try:
+            state = JointState.decode(received.payload)
+        except ProtocolError as error:
+            self.reject(f"malformed joints/state: {error}")
+            return
+        robot, nj = self.robot, self.robot.nj
+        model = robot.model
+        if state.positions.shape != (nj,):
+            self.reject(f"joints/state has {state.positions.shape[0]} joints, {self.preset.name} has {nj}")
+            return
+        lower = model.lowerPositionLimit[robot.nq_base :] - JOINT_RANGE_SLACK
+        upper = model.upperPositionLimit[robot.nq_base :] + JOINT_RANGE_SLACK
+        outside = np.nonzero((state.positions < lower) | (state.positions > upper))[0]
+        if outside.size:
+            joint = robot.joint_names[outside[0]]
+            self.reject(f"joints/state: {joint} at {state.positions[outside[0]]:.3g} rad, outside its range")
+            return
+        if state.velocities.size and np.any(np.abs(state.velocities) > 10.0 * model.velocityLimit[robot.nv_base :]):
+            self.reject("joints/state: velocities beyond 10x the URDF limits")
+            return
+        self.joint_state = state
+
+    def poll_wrenches(self, now: float) -> None:
+        """Measured external wrenches (sensors, simulation) feed the admittance of free effectors."""
+        for name, received in self.inbox.wrenches().items():
+            try:
+                message = Wrench.decode(received.payload)
+            except ProtocolError as error:
+                self.reject(f"invalid wrench/{name}: {error}")
+                continue
+            wrench = message.wrench
+            if message.frame is WrenchFrame.LOCAL:
+                _, rotation = self.retargeter.effector_pose(name)
+                wrench = np.concatenate((rotation @ wrench[:3], rotation @ wrench[3:]))
+            self._wrenches[name] = (wrench, received.arrival)
+        if not self.config.admittance:
+            return
+        for name, (wrench, arrival) in self._wrenches.items():
+            # Pushes act even while the operator's targets are frozen: the robot stays compliant.
+            fresh = now - arrival < self.config.wrench_timeout
+            reason = self.retargeter.set_external_wrench(name, wrench if fresh else None)
+            if reason:
+                self.reject(f"wrench/{name}: {reason}")
+                self._wrenches[name] = (np.zeros(6), arrival)
+
+    def apply_poses(self, message: EffectorCommands) -> None:
+        for command in message.commands:
+            if command.mode is PoseMode.NONE:
+                continue
+            rotation = pin.Quaternion(command.orientation / np.linalg.norm(command.orientation)).toRotationMatrix()
+            reason = self.retargeter.set_pose_target(
+                command.name, command.position, rotation,
+                relative=command.mode is PoseMode.RELATIVE, clutch=command.clutch,
+            )
+            if reason:
+                self.reject(f"cmd/effectors: {reason}")
+
+    def apply_rates(self, message: EffectorCommands) -> None:
+        for command in message.commands:
+            reasons = []
+            if np.any(command.linear_velocity) or np.any(command.angular_velocity):
+                reasons.append(self.retargeter.set_velocity_command(command.name, command.linear_velocity, command.angular_velocity))
+            if command.normal_force_rate:
+                reasons.append(self.retargeter.set_normal_force_velocity(command.name, command.normal_force_rate))
+            for reason in filter(None, reasons):
+                self.reject(f"cmd/effectors: {reason}")
+
+    # --- status ----------------------------------------------------------------------------------
+
+    def publish_status(self) -> None:
+        retargeter = self.retargeter
+        ratios = retargeter.constraint_ratios()
+        top = sorted(ratios.items(), key=lambda item: -item[1])[:10]
+        effectors = []
+        for name in retargeter.effector_names:
+            position, rotation = retargeter.effector_pose(name)
+            effector = retargeter.seiko.effectors[name]
+            effectors.append(
+                EffectorStatus(
+                    name, retargeter.phase(name),
+                    effector.normal_force if effector.enabled else 0.0,
+                    position, pin.Quaternion(rotation).coeffs(),
+                )
+            )
+        rejections = self.rejections.drain()
+        torque = np.abs(retargeter.seiko.tau) / retargeter.seiko.tau_max
+        status = Status(
+            self.sequencers[Kind.STATUS].header(Kind.STATUS),
+            self.state,
+            self.lease.current() or "",
+            self.loop.ticks,
+            self.loop.overruns,
+            self.loop.jitter_p99() * 1e6,
+            self.step_times[-1] * 1e6 if self.step_times else 0.0,
+            self.solve_times[-1] * 1e6 if self.solve_times else 0.0,
+            float(np.max(np.abs(retargeter.seiko.base_residual))) if retargeter.seiko.nb else 0.0,
+            float(np.max(torque)) if torque.size else 0.0,
+            effectors,
+            top,
+            retargeter.active_constraints()[:16],
+            self.faults[-8:],
+            rejections,
+            self.events[-32:],
+        )
+        self.events.clear()
+        self.faults.clear()
+        self._status_pub.put(status.encode())
+
+    def summary(self) -> dict:
+        step50, step99 = percentiles(self.step_times)
+        solve50, solve99 = percentiles(self.solve_times)
+        periods = np.asarray(self.loop.periods)
+        age50, age99 = percentiles(self.command_ages)
+        delay50, delay99 = percentiles(self.publish_delays)
+        return {
+            "command_age_at_tick_ms": [age50 * 1e3, age99 * 1e3],
+            "tick_to_publish_us": [delay50 * 1e6, delay99 * 1e6],
+            "ticks": self.loop.ticks,
+            "published": self.published,
+            "overruns": self.loop.overruns,
+            "faults": self.fault_count,
+            "infeasible": self.infeasible,
+            # QPs the primary solver failed on and a fallback solved (or not: then a fault too).
+            "solver_fallbacks": getattr(self.retargeter.seiko.solver, "fallbacks", 0),
+            "step_time_us": [step50 * 1e6, step99 * 1e6],
+            "solve_time_us": [solve50 * 1e6, solve99 * 1e6],
+            "period_jitter_p99_us": self.loop.jitter_p99() * 1e6,
+            "period_us": [float(np.median(periods) * 1e6) if periods.size else 0.0],
+            "worst": {
+                key: getattr(self.worst, key)
+                for key in ("base_residual", "torque_ratio", "friction_ratio", "cop_ratio", "com_margin")
+            },
+            "rejected": self.rejections.totals(),
+        }
+
+    def close(self) -> None:
+        for entity in (
+            *(subscriber for subscriber, _ in self._channels), self._joints_sub, self._reference_pub, self._status_pub,
+            self._info_queryable, self._control_queryable, self._liveliness_sub, self._token,
+        ):
+            try:
+                entity.undeclare()
+            except Exception:  # noqa: BLE001 - best effort at shutdown
+                pass
+
+
+def realtime_priority(priority: int) -> str:
+    """Run the calling thread under SCHED_FIFO at ``priority``; says what happened."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as error:
+        log.info("control loop at normal priority (SCHED_FIFO %d refused: %s)", priority, error)
+        return f"control loop at normal priority (real-time priority refused: {error})"
+    log.info("control loop thread at SCHED_FIFO priority %d", priority)
+    return f"control loop at real-time priority {priority} (SCHED_FIFO)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--preset", default="talos", help="robot preset name or TOML path (default: talos)")
+    parser.add_argument("--rate", type=float, default=500.0, help="control rate, Hz (default: 500)")
+    parser.add_argument("--solver", default="daqp", choices=["daqp", "piqp"])
+    parser.add_argument("--init-timeout", type=float, default=1.0, help="s to wait for a joint state (default: 1)")
+    parser.add_argument("--command-timeout", type=float, default=0.5, help="s of operator silence before targets freeze")
+    parser.add_argument("--max-command-age", type=float, default=0.5, help="s; older commands are stale (0: off)")
+    parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
+    parser.add_argument("--plain-ik", action="store_true",
+                        help="UNSAFE comparison baseline: drop every feasibility constraint and check")
+    parser.add_argument("--no-admittance", action="store_true", help="ignore measured wrenches on free effectors")
+    parser.add_argument("--no-phase-alignment", action="store_true",
+                        help="keep the tick phase fixed instead of aligning it to the operator's commands")
+    parser.add_argument("--priority", type=int, default=50, metavar="P",
+                        help="SCHED_FIFO priority of the control loop, 1..99, where permitted (0: normal scheduling; "
+                             "default: 50)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="tick once per joint state from a simulator in lock-step (seiko adapter sim --lockstep) "
+                             "instead of by the clock: simulations then measure balance, not the scheduler")
+    zsession.add_arguments(parser, robot_side=True)
+
+
+def main(args: argparse.Namespace) -> int:
+    config = RobotConfig(
+        preset=args.preset, robot_id=args.robot_id, rate=args.rate, init_timeout=args.init_timeout,
+        command_timeout=args.command_timeout, max_command_age=args.max_command_age,
+        solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
+        align_to_commands=not args.no_phase_alignment, lockstep=args.lockstep, realtime_priority=args.priority,
+    )
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    session = zsession.open_session(args)
+    service = RobotService(config, session)
+    try:
+        summary = service.run(stop)
+    finally:
+        service.close()
+        zsession.close_session(session)
+    log.info("stopped after %d ticks: %s", summary["ticks"], summaries.dumps(summary))
+    if config.summary_path:
+        summaries.write(config.summary_path, summary)
+    return 0

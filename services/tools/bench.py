@@ -1,0 +1,221 @@
+"""``seiko bench``: time whole retargeting steps (filters + QP build + solve + integrate).
+
+Each configuration is reset, warmed up, then stepped at dt = 2 ms while its free effectors
+follow slow circles (so the QP has real work: moving targets, changing active sets). It
+reports the median and p99 of the step time and the split between the model terms (Pinocchio),
+the QP assembly and the solver.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from seiko.bimanual import BimanualQP
+from seiko.preset import Preset, available_presets, load_preset
+from seiko.retargeter import Retargeter
+from seiko.solvers import DEFAULT_SOLVER, SOLVERS
+from seiko.services.launch.local_stack import LocalStack
+
+DT = 0.002
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    name: str
+    robot: str
+    description: str
+    enable: tuple[str, ...] = ()  # effectors made contacts at reset, beyond the preset's
+
+
+CONFIGS = (
+    BenchConfig("talos_feet_hands_tracked", "talos", "Talos, two plane feet, both hands tracked"),
+    BenchConfig(
+        "talos_feet_hands_points", "talos", "Talos, plane feet + both hands as point contacts",
+        enable=("left_hand", "right_hand"),
+    ),
+    BenchConfig("g1_feet", "g1", "G1, two plane feet, both hands tracked"),
+    BenchConfig("anymal_four_feet", "anymal", "ANYmal, four point feet"),
+    BenchConfig("dual_panda", "dual_panda", "two Pandas carrying a 3 kg box (bimanual)"),
+)
+
+
+def _preset_with_contacts(preset: Preset, enable: tuple[str, ...]) -> Preset:
+    effectors = tuple(
+        dataclasses.replace(e, enabled=True) if e.name in enable else e for e in preset.effectors
+    )
+    return dataclasses.replace(preset, effectors=effectors)
+
+
+def circle(k: int) -> np.ndarray:
+    """The offset (m) of a slow 5 cm circle, 0.25 Hz, at step ``k``: moving targets keep the QP busy."""
+    phase = 2 * math.pi * 0.25 * k * DT
+    return 0.05 * np.array([math.cos(phase) - 1.0, math.sin(phase), 0.5 * math.sin(phase)])
+
+
+def time_steps(config: BenchConfig, solver: str, steps: int, warmup: int, command, update, variables) -> dict:
+    """``command(k)`` then ``update()`` for ``warmup + steps`` steps; statistics of the timed ones."""
+    totals, model, assembly, solve = [], [], [], []
+    failures = 0
+    for k in range(warmup + steps):
+        command(k)
+        start = time.perf_counter()
+        result = update()
+        elapsed = time.perf_counter() - start
+        failures += not result.ok
+        if k >= warmup:
+            totals.append(elapsed)
+            model.append(result.timings.model)
+            assembly.append(result.timings.assembly)
+            solve.append(result.timings.solve)
+    us = 1e6
+    return {
+        "description": config.description,
+        "solver": solver,
+        "steps": steps,
+        "failures": failures,
+        "median_us": float(np.median(totals) * us),
+        "p99_us": float(np.percentile(totals, 99) * us),
+        "model_us": float(np.median(model) * us),
+        "assembly_us": float(np.median(assembly) * us),
+        "solve_us": float(np.median(solve) * us),
+        "variables": int(variables()),
+    }
+
+
+def run_config(config: BenchConfig, solver: str, steps: int = 3000, warmup: int = 500) -> dict:
+    preset = load_preset(config.robot)
+    if preset.bimanual is not None:
+        qp = BimanualQP(preset, solver=solver)
+        qp.fade_in = 0.0
+        origin = qp.object_position.copy()
+        return time_steps(
+            config, solver, steps, warmup,
+            lambda k: qp.set_object_target(origin + circle(k)),
+            lambda: qp.update(DT),
+            lambda: qp.robot.nj + 12,
+        )
+    retargeter = Retargeter(_preset_with_contacts(preset, config.enable), solver=solver, fade_in=0.0)
+    if not retargeter.reset():
+        raise RuntimeError(f"{config.name}: {retargeter.fault}")
+    free = [n for n in retargeter.effector_names if not retargeter.seiko.effectors[n].enabled]
+    origins = {n: retargeter.effector_pose(n)[0] for n in free}
+
+    def command(k: int) -> None:
+        for name in free:
+            retargeter.set_pose_target(name, origins[name] + circle(k))
+
+    return time_steps(
+        config, solver, steps, warmup, command, lambda: retargeter.update(DT),
+        lambda: retargeter.seiko.solution_x.shape[0],
+    )
+
+
+def run(robots: list[str] | None = None, solver: str = "daqp", steps: int = 3000) -> dict[str, dict]:
+    results = {}
+    for config in CONFIGS:
+        if robots and config.robot not in robots:
+            continue
+        results[config.name] = run_config(config, solver, steps=steps)
+    return results
+
+
+def format_table(results: dict[str, dict]) -> str:
+    header = f"{'configuration':28s} {'solver':6s} {'n':>4s} {'median us':>10s} {'p99 us':>8s} {'model':>7s} {'assembly':>9s} {'solve':>7s} {'fail':>5s}"
+    rows = [header, "-" * len(header)]
+    for name, r in results.items():
+        rows.append(
+            f"{name:28s} {r['solver']:6s} {r['variables']:4d} {r['median_us']:10.0f} {r['p99_us']:8.0f} "
+            f"{r['model_us']:7.0f} {r['assembly_us']:9.0f} {r['solve_us']:7.0f} {r['failures']:5d}"
+        )
+    two = results.get("talos_feet_hands_tracked")
+    four = results.get("talos_feet_hands_points")
+    if two and four:
+        rows.append(f"four contacts / two contacts (Talos): {four['median_us'] / two['median_us']:.2f}x")
+    return "\n".join(rows)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--robot", action="append", choices=available_presets(), help="only these robots (repeatable)")
+    parser.add_argument("--solver", choices=SOLVERS, default=DEFAULT_SOLVER)
+    parser.add_argument("--steps", type=int, default=3000, help="timed steps per configuration")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--e2e", action="store_true", help="end-to-end latency and loop jitter over Zenoh (3 processes)")
+    parser.add_argument("--seconds", type=float, default=15.0, help="duration of the --e2e run")
+
+
+def main(args: argparse.Namespace) -> int:
+    return bench(args.robot, args.solver, args.json, args.steps, args.e2e, args.seconds)
+
+
+def bench(robots: list[str] | None, solver: str, as_json: bool, steps: int, e2e: bool = False, seconds: float = 15.0) -> int:
+    if e2e:
+        result = run_e2e(robots[0] if robots else "talos", seconds=seconds)
+        print(json.dumps(result, indent=2) if as_json else format_e2e(result))
+        return 0
+    results = run(robots, solver, steps)
+    if not results:
+        raise SystemExit(f"no benchmark configuration for robots {robots}")
+    print(json.dumps(results, indent=2) if as_json else format_table(results))
+    return 0
+
+
+E2E_SCENARIO = """robot = "{robot}"
+duration = {duration}
+[[events]]
+t = 0.5
+effector = "{effector}"
+offset = [0.1, 0.0, 0.1]
+"""
+
+
+def run_e2e(robot: str = "talos", effector: str = "left_hand", seconds: float = 15.0, rate: float = 500.0) -> dict:
+    """Robot service + kinematic adapter + operator at 100 Hz, as three processes on loopback.
+
+    End-to-end latency: operator ``put`` → the first reference carrying that command received
+    by the adapter (send stamp to arrival, one clock). Jitter: the robot loop's period error.
+    """
+    stack = LocalStack(Path(tempfile.mkdtemp(prefix="seiko-e2e-")))
+    scenario = stack.workdir / "e2e.toml"
+    scenario.write_text(E2E_SCENARIO.format(robot=robot, duration=seconds, effector=effector))
+    stack.robot(robot, "--rate", str(rate))
+    stack.adapter(robot, "--rate", str(rate))
+    try:
+        time.sleep(2.0)
+        stack.operator(scenario, "bench", "--rate", "100")
+        early = stack.wait_for_operator(seconds + 60)
+    finally:
+        stack.stop()
+    robot_summary, adapter_summary = stack.summary("robot"), stack.summary("adapter")
+    if early or robot_summary is None or adapter_summary is None:
+        raise RuntimeError(f"end-to-end run failed ({early or 'no summaries'}):\n{stack.log_tails()}")
+    return {
+        "robot": robot,
+        "rate_hz": rate,
+        "latency_p50_ms": adapter_summary["latency_ms"][0],
+        "latency_p99_ms": adapter_summary["latency_ms"][1],
+        "commands": adapter_summary["commands_seen"],
+        "jitter_p99_us": robot_summary["period_jitter_p99_us"],
+        "overruns": robot_summary["overruns"],
+        "ticks": robot_summary["ticks"],
+        "step_p50_us": robot_summary["step_time_us"][0],
+        "step_p99_us": robot_summary["step_time_us"][1],
+        "faults": robot_summary["faults"],
+    }
+
+
+def format_e2e(result: dict) -> str:
+    return "\n".join([
+        f"end-to-end, {result['robot']} at {result['rate_hz']:.0f} Hz, operator at 100 Hz, loopback ({result['commands']} commands)",
+        f"  latency operator put -> reference at adapter   p50 {result['latency_p50_ms']:.2f} ms   p99 {result['latency_p99_ms']:.2f} ms",
+        f"  robot loop period jitter                       p99 {result['jitter_p99_us']:.0f} us   overruns {result['overruns']} / {result['ticks']}",
+        f"  robot step                                     p50 {result['step_p50_us']:.0f} us   p99 {result['step_p99_us']:.0f} us   faults {result['faults']}",
+    ])
