@@ -4,9 +4,7 @@ A backend turns a ``QPProblem`` into a ``QPSolution`` and may keep state between
 start the next solve (SEIKO's problems change little from one 2 ms step to the next).
 
 - ``daqp``: dual active-set, warm-started from the previous active set (the default: the
-  benchmark measures it several times faster than PIQP on SEIKO's problems), given only the
-  constraints that can become active (``seiko.solvers.row_screening``: the optimum is the full
-  problem's, checked against every constraint). Active-set methods
+  benchmark measures it several times faster than PIQP on SEIKO's problems). Active-set methods
   can fail numerically (cycling) on badly conditioned problems: a failed DAQP solve is retried
   cold, then on the diagonally scaled problem (``seiko.qp_problem.diagonally_scaled``), then
   handed to PIQP, so a step fails only if all of them fail. Scaling every solve would cost
@@ -79,9 +77,7 @@ def make_solver(name: str = DEFAULT_SOLVER) -> QPSolver:
         from seiko.solvers.daqp_solver import DaqpSolver
         from seiko.solvers.piqp_solver import PiqpSolver
 
-        from seiko.solvers.row_screening import RowScreening
-
-        return FallbackSolver(RowScreening(DaqpSolver()), FallbackSolver(ScaledSolver(DaqpSolver()), PiqpSolver()))
+        return FallbackSolver(DaqpSolver(), FallbackSolver(ScaledSolver(DaqpSolver()), PiqpSolver()))
     if name == "piqp":
         from seiko.solvers.piqp_solver import PiqpSolver
 

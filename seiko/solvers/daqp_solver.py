@@ -59,8 +59,8 @@ class DaqpSolver:
         np.clip(lower, -_INF, _INF, out=lower)
         H = np.ascontiguousarray(problem.P)
         f = np.ascontiguousarray(problem.c)
-        # DAQP's update reads A's first row: a problem without rows (a fixed base whose every
-        # inequality the row screening left out) is set up anew each time, which is cheap there.
+        # DAQP's update reads A's first row: a problem without rows (a fixed base in plain IK)
+        # is set up anew each time, which is cheap there.
         if self._model is None or dims != self._dims or m_eq + m_in == 0:
             self._model = daqp.Model()
             self._sense = np.concatenate(

@@ -58,7 +58,7 @@ def test_warm_restarts_reuse_the_active_set():
 
 
 def test_a_problem_with_bounds_only_is_solved_again_and_again():
-    """A fixed-base robot's QP once the row screening leaves every inequality out: no rows at all."""
+    """A QP with no rows at all (a fixed base without equalities or inequalities) is solved, again and again."""
     solver, n = DaqpSolver(), 4
     for step in range(3):
         problem = QPProblem(np.eye(n), np.full(n, 1.0 + step), np.zeros((0, n)), np.zeros(0), np.zeros((0, n)),
