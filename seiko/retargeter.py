@@ -36,6 +36,7 @@ from seiko.filters import (
     clamp_orientation_update_into_sphere,
     clamp_position_update_into_sphere,
 )
+from seiko.filters.pose_command import IDENTITY, ZERO
 from seiko.preset import Preset, PresetError
 from seiko.robot import Robot
 from seiko.seiko_qp import SeikoQP, StepTimings
@@ -45,13 +46,9 @@ from seiko.touchdown import Touchdown, detect
 
 log = logging.getLogger(__name__)
 
-# "No velocity command" and "no offset": read-only, shared, so that the 2 ms loop allocates none.
-_ZERO = np.zeros(3)
-_ZERO.flags.writeable = False
-_IDENTITY = np.eye(3)
-_IDENTITY.flags.writeable = False
-_STILL = (_ZERO, _ZERO)
-_NO_OFFSET = (_ZERO, _IDENTITY)
+# "No velocity command" and "no offset", shared: the 2 ms loop allocates none.
+_STILL = (ZERO, ZERO)
+_NO_OFFSET = (ZERO, IDENTITY)
 
 
 @dataclass

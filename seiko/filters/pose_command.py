@@ -33,10 +33,12 @@ from seiko.filters.clamp import (
 from seiko.filters.lowpass import LowPass, LowPassRotation
 from seiko.filters.quaternion import Quaternion, Vector3
 
-_ZERO = np.zeros(3)
-_ZERO.flags.writeable = False
-_IDENTITY = np.eye(3)
-_IDENTITY.flags.writeable = False
+# The zero vector and the identity rotation, read-only and shared: "no motion" on the 2 ms path
+# (here and in ``seiko.retargeter``) allocates nothing.
+ZERO = np.zeros(3)
+ZERO.flags.writeable = False
+IDENTITY = np.eye(3)
+IDENTITY.flags.writeable = False
 _FLOAT64 = np.dtype(np.float64)
 
 
@@ -75,7 +77,7 @@ class PoseCommandProcessing:
         self._position: Vector3 = (0.0, 0.0, 0.0)
         self._rotation: Quaternion = quaternion.IDENTITY
         self._offset_p: Sequence[float] = (0.0, 0.0, 0.0)
-        self._offset_rows: Sequence[Sequence[float]] = _IDENTITY.tolist()
+        self._offset_rows: Sequence[Sequence[float]] = IDENTITY.tolist()
         self._yaw_cos, self._yaw_sin = 1.0, 0.0
         self._yaw_T: Quaternion = quaternion.IDENTITY
         self._rp_T: Quaternion = quaternion.IDENTITY
@@ -197,8 +199,8 @@ class FilterPoseCommand:
     def __init__(
         self,
         params: PoseFilterParams = PoseFilterParams(),
-        position: np.ndarray = _ZERO,
-        rotation: np.ndarray = _IDENTITY,
+        position: np.ndarray = ZERO,
+        rotation: np.ndarray = IDENTITY,
     ) -> None:
         self._processing = PoseCommandProcessing(params.scaling_lin)
         self._lowpass_p = LowPass(params.cutoff_freq)
