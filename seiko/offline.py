@@ -139,6 +139,91 @@ def robot_meta(retargeter: Retargeter) -> dict:
     }
 
 
+class StepLog:
+    """An offline run, one step at a time: each ``step`` updates the retargeter, checks the state
+    with the independent feasibility check and logs it (the arrays of the module docstring)."""
+
+    def __init__(self, retargeter: Retargeter, steps: int) -> None:
+        self.retargeter = retargeter
+        self.checker = FeasibilityChecker(retargeter.robot, com_margin=retargeter.preset.support.com_margin)
+        robot = retargeter.robot
+        self.arrays: dict[str, np.ndarray] = {
+            "t": np.zeros(steps),
+            "q": np.zeros((steps, robot.nq)),
+            "tau": np.zeros((steps, robot.nj)),
+            "solve_time": np.zeros(steps),
+            "step_time": np.zeros(steps),
+            "base_wrench": np.zeros((steps, 6)),
+        }
+        for name in retargeter.effector_names:
+            size = retargeter.seiko.effectors[name].size
+            self.arrays[f"wrench__{name}"] = np.zeros((steps, size))
+            self.arrays[f"enabled__{name}"] = np.zeros(steps, dtype=bool)
+            self.arrays[f"normal__{name}"] = np.zeros((steps, 3))
+            self.arrays[f"target__{name}"] = np.zeros((steps, 7))
+        self.events: list[tuple[float, str]] = []
+        self.failed = self.infeasible = 0
+        self.worst = WorstMargins()
+        self.k = 0
+
+    def event(self, text: str) -> None:
+        self.events.append((self.retargeter.time, text))
+
+    def step(self, dt: float) -> None:
+        retargeter, arrays, k = self.retargeter, self.arrays, self.k
+        start = time.perf_counter()
+        result = retargeter.update(dt)
+        arrays["step_time"][k] = time.perf_counter() - start
+        arrays["solve_time"][k] = result.timings.solve
+        self.events.extend((retargeter.time, e) for e in result.events)
+        if not result.ok:
+            self.failed += 1
+            self.event(result.fault or "step failed")
+        report = self.checker.check(
+            retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples(), retargeter.base_wrench
+        )
+        if not report.feasible:
+            self.infeasible += 1
+            self.event("INFEASIBLE: " + report.summary())
+        self.worst.add(report)
+        reference = retargeter.reference()
+        arrays["t"][k] = reference.time
+        arrays["q"][k] = reference.q
+        arrays["tau"][k] = reference.tau
+        arrays["base_wrench"][k] = reference.base_wrench
+        for name in retargeter.effector_names:
+            effector = retargeter.seiko.effectors[name]
+            arrays[f"wrench__{name}"][k] = reference.wrenches[name]
+            arrays[f"enabled__{name}"][k] = effector.enabled
+            if effector.enabled:
+                arrays[f"normal__{name}"][k] = effector.support_pose()[2][:, 2]
+            position, rotation = reference.targets[name]
+            arrays[f"target__{name}"][k, :3] = position
+            arrays[f"target__{name}"][k, 3:] = pin.Quaternion(rotation).coeffs()
+        self.k += 1
+
+    def finish(self, commanded: dict[str, np.ndarray]) -> RunLog:
+        """The run, its summary with the final distance of each ``commanded`` effector to its
+        last commanded position."""
+        retargeter = self.retargeter
+        errors = {
+            name: float(np.linalg.norm(retargeter.effector_pose(name)[0] - position))
+            for name, position in commanded.items()
+        }
+        summary = _summary(self.arrays, self.failed, self.infeasible, self.worst, self.worst.base_residual, errors, self.events)
+        self.arrays["meta"] = np.array(json.dumps(robot_meta(retargeter)))
+        return RunLog(self.arrays, summary)
+
+
+def start_retargeter(preset: Preset, solver: str = DEFAULT_SOLVER, robot: Robot | None = None) -> Retargeter:
+    """A retargeter reset in the preset's default posture. Raises ``PresetError`` if the robot
+    cannot even start: no static equilibrium there (``seiko preset check`` says why)."""
+    retargeter = Retargeter(preset, robot=robot, solver=solver)
+    if not retargeter.reset():
+        raise PresetError(f"{preset.location}: cannot start in the default posture: {retargeter.fault}")
+    return retargeter
+
+
 def run_scenario(
     scenario: Scenario, preset: Preset | None = None, solver: str = DEFAULT_SOLVER, robot: Robot | None = None
 ) -> RunLog:
@@ -148,86 +233,31 @@ def run_scenario(
     preset = preset or load_preset(scenario.robot)
     if preset.bimanual is not None:
         return run_bimanual_scenario(scenario, preset, solver)
-    retargeter = Retargeter(preset, robot=robot, solver=solver)
-    if not retargeter.reset():
-        raise PresetError(f"{preset.location}: cannot start in the default posture: {retargeter.fault}")
-    checker = FeasibilityChecker(retargeter.robot, com_margin=preset.support.com_margin)
-    robot = retargeter.robot
-    n = scenario.steps
-    names = retargeter.effector_names
-    arrays: dict[str, np.ndarray] = {
-        "t": np.zeros(n),
-        "q": np.zeros((n, robot.nq)),
-        "tau": np.zeros((n, robot.nj)),
-        "solve_time": np.zeros(n),
-        "step_time": np.zeros(n),
-        "base_wrench": np.zeros((n, 6)),
-    }
-    for name in names:
-        size = retargeter.seiko.effectors[name].size
-        arrays[f"wrench__{name}"] = np.zeros((n, size))
-        arrays[f"enabled__{name}"] = np.zeros(n, dtype=bool)
-        arrays[f"normal__{name}"] = np.zeros((n, 3))
-        arrays[f"target__{name}"] = np.zeros((n, 7))
-    commanded: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
+    retargeter = start_retargeter(preset, solver, robot)
+    log = StepLog(retargeter, scenario.steps)
+    commanded: dict[str, np.ndarray] = {}
     events = list(scenario.events)
     pushes: dict[str, float] = {}  # effector -> time its external wrench ends
-    log_events: list[tuple[float, str]] = []
-    failed = infeasible = 0
-    worst = WorstMargins()
-    for k in range(n):
+    for _ in range(scenario.steps):
         while events and events[0].t <= retargeter.time + 1e-9:
             event = events.pop(0)
             if isinstance(event, WrenchEvent):
                 retargeter.set_external_wrench(event.effector, np.array(event.wrench))
                 pushes[event.effector] = event.t + event.duration
-                log_events.append((retargeter.time, _describe(event)))
+                log.event(_describe(event))
                 continue
             if isinstance(event, BaseWrenchEvent):
                 reason = retargeter.set_base_wrench(np.array(event.wrench))
-                log_events.append((retargeter.time, f"rejected base wrench: {reason}" if reason else _describe(event)))
+                log.event(f"rejected base wrench: {reason}" if reason else _describe(event))
                 continue
             reason = _apply(retargeter, event, commanded)
-            log_events.append((retargeter.time, reason or _describe(event)))
+            log.event(reason or _describe(event))
         for name, end in list(pushes.items()):
             if retargeter.time >= end - 1e-9:
                 retargeter.set_external_wrench(name, None)
                 del pushes[name]
-        start = time.perf_counter()
-        result = retargeter.update(scenario.dt)
-        arrays["step_time"][k] = time.perf_counter() - start
-        arrays["solve_time"][k] = result.timings.solve
-        log_events.extend((retargeter.time, e) for e in result.events)
-        if not result.ok:
-            failed += 1
-            log_events.append((retargeter.time, result.fault or "step failed"))
-        report = checker.check(
-            retargeter.seiko.q, retargeter.seiko.tau, retargeter.contact_samples(), retargeter.base_wrench
-        )
-        if not report.feasible:
-            infeasible += 1
-            log_events.append((retargeter.time, "INFEASIBLE: " + report.summary()))
-        worst.add(report)
-        reference = retargeter.reference()
-        arrays["t"][k] = reference.time
-        arrays["q"][k] = reference.q
-        arrays["tau"][k] = reference.tau
-        arrays["base_wrench"][k] = reference.base_wrench
-        for name in names:
-            effector = retargeter.seiko.effectors[name]
-            arrays[f"wrench__{name}"][k] = reference.wrenches[name]
-            arrays[f"enabled__{name}"][k] = effector.enabled
-            if effector.enabled:
-                arrays[f"normal__{name}"][k] = effector.support_pose()[2][:, 2]
-            position, rotation = reference.targets[name]
-            arrays[f"target__{name}"][k, :3] = position
-            arrays[f"target__{name}"][k, 3:] = pin.Quaternion(rotation).coeffs()
-    errors = {}
-    for name, (position, _) in commanded.items():
-        errors[name] = float(np.linalg.norm(retargeter.effector_pose(name)[0] - position))
-    summary = _summary(arrays, failed, infeasible, worst, worst.base_residual, errors, log_events)
-    arrays["meta"] = np.array(json.dumps(robot_meta(retargeter)))
-    return RunLog(arrays, summary)
+        log.step(scenario.dt)
+    return log.finish(commanded)
 
 
 def _apply(retargeter: Retargeter, event, commanded: dict) -> str | None:
@@ -238,7 +268,7 @@ def _apply(retargeter: Retargeter, event, commanded: dict) -> str | None:
         reason = retargeter.set_pose_target(event.effector, target, target_rotation)
         if reason:
             return f"rejected pose of {event.effector}: {reason}"
-        commanded[event.effector] = (target, target_rotation)
+        commanded[event.effector] = target
         return None
     assert isinstance(event, ContactEvent)
     reason = retargeter.request_contact(event.contact, event.action)
