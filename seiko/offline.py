@@ -143,8 +143,9 @@ class StepLog:
     """An offline run, one step at a time: each ``step`` updates the retargeter, checks the state
     with the independent feasibility check and logs it (the arrays of the module docstring)."""
 
-    def __init__(self, retargeter: Retargeter, steps: int) -> None:
+    def __init__(self, retargeter: Retargeter, steps: int, origin: float = 0.0) -> None:
         self.retargeter = retargeter
+        self.origin = origin  # s of retargeter time logged as t = 0
         self.checker = FeasibilityChecker(retargeter.robot, com_margin=retargeter.preset.support.com_margin)
         robot = retargeter.robot
         self.arrays: dict[str, np.ndarray] = {
@@ -167,7 +168,7 @@ class StepLog:
         self.k = 0
 
     def event(self, text: str) -> None:
-        self.events.append((self.retargeter.time, text))
+        self.events.append((self.retargeter.time - self.origin, text))
 
     def step(self, dt: float) -> None:
         retargeter, arrays, k = self.retargeter, self.arrays, self.k
@@ -175,7 +176,7 @@ class StepLog:
         result = retargeter.update(dt)
         arrays["step_time"][k] = time.perf_counter() - start
         arrays["solve_time"][k] = result.timings.solve
-        self.events.extend((retargeter.time, e) for e in result.events)
+        self.events.extend((retargeter.time - self.origin, e) for e in result.events)
         if not result.ok:
             self.failed += 1
             self.event(result.fault or "step failed")
@@ -187,7 +188,7 @@ class StepLog:
             self.event("INFEASIBLE: " + report.summary())
         self.worst.add(report)
         reference = retargeter.reference()
-        arrays["t"][k] = reference.time
+        arrays["t"][k] = reference.time - self.origin
         arrays["q"][k] = reference.q
         arrays["tau"][k] = reference.tau
         arrays["base_wrench"][k] = reference.base_wrench

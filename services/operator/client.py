@@ -1,9 +1,10 @@
 """The operator's side of the protocol over Zenoh: the lease, commands, and the robot's status.
 
-``OperatorClient`` is what every operator input (scenario, keyboard, gamepad) drives: it acquires
-the robot's ``control`` lease, declares the operator's liveliness, publishes effector commands,
-contact requests, base wrenches and simulated pushes, and keeps the newest ``status`` with the
-rejections and events the robot reported.
+``OperatorClient`` is what every operator input (scenario, keyboard, gamepad, replay) drives: it
+acquires the robot's ``control`` lease, declares the operator's liveliness, publishes effector
+commands, contact requests, base wrenches and simulated pushes (and hands what it sends to a
+session recorder, when one is attached), and keeps the newest ``status`` with the rejections and
+events the robot reported. Keeping the lease through losses is ``lease_keeper``'s job.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
+from typing import Protocol
 
 import numpy as np
 import zenoh
@@ -36,6 +39,57 @@ from seiko.services import session as zsession
 
 log = logging.getLogger("seiko.operator")
 
+STATUS_BACKLOG = 256  # statuses a follower may fall behind by (~13 s at 20 Hz) before the oldest go
+
+
+class Recorder(Protocol):
+    """Where the client copies what it sends (``services.operator.recorder``)."""
+
+    def effectors(self, commands: list[EffectorCommand]) -> None: ...
+    def contact(self, effector: str, action: ContactAction) -> None: ...
+    def base_wrench(self, wrench: np.ndarray, frame: WrenchFrame) -> None: ...
+    def push(self, effector: str, wrench: np.ndarray) -> None: ...
+
+
+class PendingControl:
+    """A control request on its way to the robot: ``poll()`` it until it is over, without
+    blocking (an input's loop keeps streaming meanwhile), or ``wait()`` for it."""
+
+    def __init__(self, replies: zenoh.handlers.Handler) -> None:
+        self._replies = replies
+        self.reply: ControlReply | None = None  # the robot's answer (None: nobody answered)
+        self.done = False
+
+    def _take(self, reply: zenoh.Reply) -> None:
+        if reply.ok is None or self.reply is not None:
+            return
+        try:
+            self.reply = ControlReply.decode(reply.ok.payload.to_bytes())
+        except ProtocolError as error:
+            log.warning("malformed control reply: %s", error)
+
+    def poll(self) -> bool:
+        """True once the request is over: answered, or timed out with no answer."""
+        while not self.done and self.reply is None:
+            try:
+                reply = self._replies.try_recv()
+            except zenoh.ZError:  # the query is over: every answer is in, or its timeout passed
+                self.done = True
+                break
+            if reply is None:
+                return False
+            self._take(reply)
+        self.done = True  # one robot answers a control request: its first answer is the one
+        return True
+
+    def wait(self) -> ControlReply | None:
+        for reply in self._replies:
+            self._take(reply)
+            if self.reply is not None:
+                break
+        self.done = True
+        return self.reply
+
 
 class OperatorClient:
     """The operator's side of the protocol: lease, commands, status."""
@@ -50,7 +104,12 @@ class OperatorClient:
         self.status_count = 0
         self.rejections: list[tuple[str, int]] = []
         self.events: list[str] = []
+        self._followers: list[deque[Status]] = []
         self.holding_lease = False
+        # The robot's stamp on the reply that granted the lease: statuses stamped before it may
+        # still name the previous holder (they were on their way while the grant went out).
+        self.lease_stamp = 0.0
+        self.recorder: Recorder | None = None
         self._effector_pub = zsession.declare_publisher(session, keys.cmd_effectors, "cmd/effectors")
         self._contact_pub = zsession.declare_publisher(session, keys.cmd_contacts, "cmd/contacts")
         self._base_wrench_pub = zsession.declare_publisher(session, keys.cmd_base_wrench, "cmd/base_wrench")
@@ -70,6 +129,16 @@ class OperatorClient:
             self.rejections.extend(status.rejections)
             self.events.extend(status.events)
             self.events.extend(f"fault: {fault}" for fault in status.faults)
+            for follower in self._followers:
+                follower.append(status)
+
+    def follow_status(self) -> deque[Status]:
+        """Every status from now on, in order, for one more reader that pops them (``popleft``)
+        at its own pace; bounded (``STATUS_BACKLOG``): a reader that stops reading loses the oldest."""
+        follower: deque[Status] = deque(maxlen=STATUS_BACKLOG)
+        with self._status_lock:
+            self._followers.append(follower)
+        return follower
 
     def latest_status(self) -> Status | None:
         with self._status_lock:
@@ -101,15 +170,24 @@ class OperatorClient:
                 return decode_info(reply.ok.payload.to_bytes())
         return None
 
-    def request_control(self, action: ControlAction, timeout: float = 2.0) -> ControlReply | None:
+    def ask_control(self, action: ControlAction, timeout: float = 2.0) -> PendingControl:
+        """Send a control request; its answer comes later (``PendingControl``)."""
         request = ControlRequest(self.sequencer.header(Kind.CONTROL_REQUEST), action)
-        for reply in self.session.get(self.keys.control, payload=request.encode(), timeout=timeout):
-            if reply.ok is not None:
-                try:
-                    return ControlReply.decode(reply.ok.payload.to_bytes())
-                except ProtocolError as error:
-                    log.warning("malformed control reply: %s", error)
-        return None
+        return PendingControl(self.session.get(self.keys.control, payload=request.encode(), timeout=timeout))
+
+    def request_control(self, action: ControlAction, timeout: float = 2.0) -> ControlReply | None:
+        return self.ask_control(action, timeout).wait()
+
+    def take_lease(self, reply: ControlReply) -> None:
+        """The robot granted the lease (``reply``): every command carries its token from now on."""
+        self.holding_lease = True
+        self.sequencer.lease = reply.lease
+        self.lease_stamp = reply.header.stamp
+
+    def drop_lease(self) -> None:
+        """The lease is gone (the robot ended it): its token is void."""
+        self.holding_lease = False
+        self.sequencer.lease = 0
 
     def acquire(self, timeout: float = 10.0) -> bool:
         """Ask for the lease until granted or ``timeout``; logs why it is refused."""
@@ -118,8 +196,7 @@ class OperatorClient:
         while time.monotonic() < deadline:
             reply = self.request_control(ControlAction.ACQUIRE)
             if reply is not None and reply.granted:
-                self.holding_lease = True
-                self.sequencer.lease = reply.lease  # every command carries it from now on
+                self.take_lease(reply)
                 log.info("%s holds the lease of %s", self.identity, self.keys.prefix)
                 return True
             reason = reply.reason if reply else "no robot answered"
@@ -132,17 +209,26 @@ class OperatorClient:
     def release(self) -> None:
         if self.holding_lease:
             self.request_control(ControlAction.RELEASE)
-            self.holding_lease = False
-            self.sequencer.lease = 0
+            self.drop_lease()
 
     def send_effectors(self, commands: list[EffectorCommand]) -> None:
         message = EffectorCommands(self.sequencer.header(Kind.EFFECTOR_COMMANDS), commands)
         self._effector_pub.put(message.encode())
+        if self._recording():
+            self.recorder.effectors(commands)
 
-    def send_base_wrench(self, wrench: np.ndarray) -> None:
-        """The known external wrench on the base (world ``[f; τ]``, torque about the base origin)."""
-        message = Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, np.asarray(wrench, dtype=float))
+    def _recording(self) -> bool:
+        """Only what the robot could accept is recorded: what was sent while holding the lease."""
+        return self.recorder is not None and self.holding_lease
+
+    def send_base_wrench(self, wrench: np.ndarray, frame: WrenchFrame = WrenchFrame.WORLD) -> None:
+        """The known external wrench on the base ``[f; τ]``, torque about the base origin, in
+        world axes (or, ``WrenchFrame.LOCAL``, the base's)."""
+        wrench = np.asarray(wrench, dtype=float)
+        message = Wrench(self.sequencer.header(Kind.WRENCH), frame, wrench)
         self._base_wrench_pub.put(message.encode())
+        if self._recording():
+            self.recorder.base_wrench(wrench, frame)
 
     def send_push(self, effector: str, wrench: np.ndarray) -> None:
         """A push on a *simulated* robot's effector (``sim/push/<effector>``, world ``[f; τ]``):
@@ -152,12 +238,17 @@ class OperatorClient:
             publisher = self._push_pubs[effector] = zsession.declare_publisher(
                 self.session, self.keys.sim_push(effector), "wrench"
             )
-        message = Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, np.asarray(wrench, dtype=float))
+        wrench = np.asarray(wrench, dtype=float)
+        message = Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, wrench)
         publisher.put(message.encode())
+        if self._recording():
+            self.recorder.push(effector, wrench)
 
     def send_contact(self, effector: str, action: str) -> None:
         message = ContactCommand(self.sequencer.header(Kind.CONTACT_COMMAND), effector, ContactAction(action))
         self._contact_pub.put(message.encode())
+        if self._recording():
+            self.recorder.contact(effector, message.action)
 
     def close(self) -> None:
         for entity in (

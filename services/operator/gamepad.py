@@ -16,16 +16,19 @@ nothing winds up against a feasibility boundary.
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from seiko.contact import ContactPhase
-from seiko.protocol import EffectorCommand, PoseMode
+from seiko.protocol import EffectorCommand, PoseMode, Status
 from seiko.services.operator.client import OperatorClient
+from seiko.services.operator.loop import run, start
+
+log = logging.getLogger("seiko.operator")
 
 
 @dataclass(frozen=True)
@@ -158,29 +161,41 @@ class PygameController:
         )
 
 
-def run_gamepad(client: OperatorClient, rate: float, stop: threading.Event, controller: PygameController | None = None) -> int:
-    import logging
+class GamepadInput:
+    """A controller read every period through its ``GamepadMapping``: the loop's ``InputSource``."""
 
-    log = logging.getLogger("seiko.operator")
+    def __init__(self, controller: PygameController, mapping: GamepadMapping) -> None:
+        self.controller, self.mapping = controller, mapping
+        self.selected = mapping.effector
+
+    def update(self, client: OperatorClient, elapsed: float) -> list[EffectorCommand]:
+        commands = self.mapping.update(self.controller.read())
+        if self.mapping.effector != self.selected:
+            self.selected = self.mapping.effector
+            log.info("selected %s", self.selected)
+        return commands
+
+    def finished(self, elapsed: float) -> bool:
+        return False
+
+
+def gamepad_input(client: OperatorClient, status: Status, controller: PygameController | None = None) -> GamepadInput:
+    """The first controller (or ``controller``), driving the effectors ``status`` lists; the
+    first free one selected."""
     controller = controller or PygameController()
-    if not client.acquire():
-        return 1
-    status = client.wait_for_status(3.0)
-    if status is None:
-        return 1
     effectors = [e.name for e in status.effectors]
     free = [e.name for e in status.effectors if e.phase is ContactPhase.DISABLED]
-    mapping = GamepadMapping(client, effectors, free)
-    log.info("gamepad %r driving %s (selected: %s)", controller.name, client.keys.prefix, mapping.effector)
-    period = 1.0 / rate
-    selected = mapping.effector
-    while not stop.is_set():
-        client.send_effectors(mapping.update(controller.read()))
-        if mapping.effector != selected:
-            selected = mapping.effector
-            log.info("selected %s", selected)
-        for reason, count in client.drain_rejections():
-            log.warning("robot rejected: %s (x%d)", reason, count)
-        time.sleep(period)
-    client.release()
-    return 0
+    source = GamepadInput(controller, GamepadMapping(client, effectors, free))
+    log.info("gamepad %r driving %s (selected: %s)", controller.name, client.keys.prefix, source.selected)
+    return source
+
+
+def run_gamepad(client: OperatorClient, rate: float, stop: threading.Event, controller: PygameController | None = None) -> int:
+    """Acquire the lease and drive the robot with a controller until ``stop``, then release."""
+    status = start(client)
+    if status is None:
+        return 1
+    try:
+        return run(client, gamepad_input(client, status, controller), rate, stop)
+    finally:
+        client.release()

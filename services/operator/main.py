@@ -2,14 +2,18 @@
 
 It acquires the robot's ``control`` lease, declares its liveliness, publishes effector commands
 at a steady rate (every effector it drives, every period, so that silence means "operator
-gone") and contact requests as they happen, and reports what the robot rejects.
+gone") and contact requests as they happen, reports what the robot rejects, and asks for the
+lease again whenever the robot ends it (``lease_keeper``), whatever the input.
 
-Input sources (``--input``), each a module beside this one:
+Input sources (``--input``), each a module beside this one, all run by one loop (``loop``):
 
 - ``scenario:FILE`` — a ``seiko retarget`` scenario played in real time (``scenario_input``);
-- ``keyboard`` — a terminal UI (``keyboard``);
-- ``gamepad`` — a game controller through pygame/SDL (``gamepad``).
+- ``keyboard`` — a terminal UI (``keyboard``; ``?`` shows its keys);
+- ``gamepad`` — a game controller through pygame/SDL (``gamepad``);
+- ``replay:FILE.jsonl`` — a session recorded with ``--record`` played again (``replay_input``).
 
+``--record FILE.jsonl`` writes the command stream to a file (``recorder``; the format:
+``seiko.recording``), for ``seiko retarget FILE.jsonl`` or ``--input replay:FILE.jsonl``.
 The inputs import the client (``client``); this entry imports the inputs, and nothing imports it.
 """
 
@@ -19,102 +23,129 @@ import argparse
 import logging
 import os
 import signal
+import sys
 import threading
-import time
-from typing import Protocol
+from collections.abc import Callable
+from dataclasses import dataclass
 
-from seiko.protocol import EffectorCommand, Keys
-from seiko.scenario import load_scenario
+from seiko.protocol import Keys, Status
+from seiko.recording import Recording, RecordingError, load_recording
+from seiko.scenario import Scenario, ScenarioError, load_scenario
 from seiko.services import session as zsession
 from seiko.services.operator.client import OperatorClient
-from seiko.services.operator.gamepad import run_gamepad
 from seiko.services.operator.keyboard import run_keyboard
+from seiko.services.operator.loop import InputSource, WallClock, run, start
+from seiko.services.operator.recorder import SessionRecorder
+from seiko.services.operator.replay_input import ReplayInput
 from seiko.services.operator.scenario_input import RobotClock, ScenarioInput
 
 log = logging.getLogger("seiko.operator")
 
-
-class InputSource(Protocol):
-    def update(self, client: OperatorClient, elapsed: float) -> list[EffectorCommand]:
-        """The effector commands to publish now (contact requests are sent directly)."""
-
-    def finished(self, elapsed: float) -> bool: ...
+INPUTS = "scenario:FILE | keyboard | gamepad | replay:FILE.jsonl"
 
 
-def run(
-    client: OperatorClient, source: InputSource, rate: float, stop: threading.Event, exit_at_end: bool,
-    clock: str = "wall",
-) -> int:
-    """Publish ``source``'s commands at ``rate`` Hz; its time is the wall clock, or with
-    ``clock="robot"`` the robot's (``RobotClock``)."""
-    if not client.acquire():
-        log.error("could not acquire the lease")
-        return 1
-    client.wait_for_status(2.0)
-    period = 1.0 / rate
-    start = time.monotonic()
-    robot_clock = None
-    if clock == "robot":
-        info = client.info()
-        robot_clock = RobotClock(client, float(info["rate_hz"]) if info else 500.0)
-        robot_clock()
-    next_tick = start
-    last_lease_check = start
-    while not stop.is_set():
-        now = time.monotonic()
-        elapsed = robot_clock() if robot_clock is not None else now - start
-        if exit_at_end and source.finished(elapsed):
-            break
-        commands = source.update(client, elapsed)
-        client.send_effectors(commands)
-        for reason, count in client.drain_rejections():
-            log.warning("robot rejected: %s (x%d)", reason, count)
-        for event in client.drain_events():
-            log.info("robot: %s", event)
-        status = client.latest_status()
-        if status is not None and status.lease_holder != client.identity and now - last_lease_check > 0.5:
-            # The robot restarted (or revoked us): ask again.
-            last_lease_check = now
-            log.warning("lease held by %r, not us: re-acquiring", status.lease_holder or "nobody")
-            client.acquire(timeout=0.5)
-        next_tick += period
-        delay = next_tick - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        else:
-            next_tick = time.monotonic()
-    client.release()
-    return 0
+@dataclass
+class InputChoice:
+    """What ``--input`` names, loaded before anything connects (a bad file is said at once)."""
+
+    kind: str  # scenario | keyboard | gamepad | replay
+    scenario: Scenario | None = None
+    recording: Recording | None = None
+    controller: object | None = None  # the gamepad's PygameController
+
+
+def choose_input(spec: str) -> InputChoice:
+    """``--input``, loaded; ``ValueError`` with the reason when it is not one."""
+    if spec.startswith("scenario:"):
+        try:
+            return InputChoice("scenario", scenario=load_scenario(spec.split(":", 1)[1]))
+        except (ScenarioError, FileNotFoundError) as error:
+            raise ValueError(str(error)) from None
+    if spec.startswith("replay:"):
+        try:
+            return InputChoice("replay", recording=load_recording(spec.split(":", 1)[1]))
+        except (RecordingError, OSError) as error:
+            raise ValueError(str(error)) from None
+    if spec == "keyboard":
+        return InputChoice("keyboard")
+    if spec == "gamepad":
+        from seiko.services.operator.gamepad import PygameController  # SDL loads only when asked for
+
+        return InputChoice("gamepad", controller=PygameController())
+    raise ValueError(f"unknown input {spec!r}: use {INPUTS}")
+
+
+def clock_kind(choice: InputChoice, args: argparse.Namespace) -> str:
+    """The clock an input runs (and records) on: ``--clock``, else a scenario the robot's, a
+    replay the one it was recorded on, keys and sticks the wall's."""
+    if choice.kind == "scenario":
+        return args.clock or "robot"
+    if choice.kind == "replay":
+        return args.clock or choice.recording.header.clock
+    return "wall"
+
+
+def _clock(kind: str, client: OperatorClient) -> Callable[[], float]:
+    if kind == "wall":
+        return WallClock()
+    info = client.info()
+    return RobotClock(client, float(info["rate_hz"]) if info else 500.0)
+
+
+def _source(choice: InputChoice, args: argparse.Namespace, client: OperatorClient, status: Status) -> InputSource:
+    if choice.kind == "scenario":
+        return ScenarioInput(choice.scenario, exit_at_end=args.exit_at_end)
+    if choice.kind == "replay":
+        return ReplayInput(choice.recording)
+    from seiko.services.operator.gamepad import gamepad_input
+
+    return gamepad_input(client, status, choice.controller)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--input", default="keyboard", help="scenario:FILE | keyboard | gamepad (default: keyboard)")
+    parser.add_argument("--input", default="keyboard", help=f"{INPUTS} (default: keyboard)")
     parser.add_argument("--rate", type=float, default=100.0, help="command rate, Hz (default: 100)")
     parser.add_argument("--name", default=None, help="operator identity (default: operator-<pid>)")
-    parser.add_argument("--exit-at-end", action="store_true", help="stop when a scenario ends")
-    parser.add_argument("--clock", choices=["robot", "wall"], default="robot",
-                        help="a scenario's time: the robot's own (its ticks; the default: a slow robot slows "
-                             "the script down with it) or the wall clock")
+    parser.add_argument("--exit-at-end", action="store_true", help="stop when a scenario ends (a replay always does)")
+    parser.add_argument("--clock", choices=["robot", "wall"], default=None,
+                        help="a scenario's or a replay's time: robot (the robot's ticks: a slow robot slows the "
+                             "script down with it; a scenario's default) or wall (the monotonic clock); a replay's "
+                             "default is the clock it was recorded on")
+    parser.add_argument("--record", metavar="FILE.jsonl",
+                        help="record the command stream to this file (JSON lines; replay it with seiko retarget FILE "
+                             "or --input replay:FILE)")
     zsession.add_arguments(parser, robot_side=False)
 
 
 def main(args: argparse.Namespace) -> int:
     identity = args.name or f"operator-{os.getpid()}"
+    try:
+        choice = choose_input(args.input)
+    except (ValueError, RuntimeError) as error:
+        print(f"seiko operator: {error}", file=sys.stderr)
+        return 2
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     session = zsession.open_session(args)
     client = OperatorClient(session, Keys(args.robot_id), identity)
+    recorder = None
     try:
-        if args.input.startswith("scenario:"):
-            source = ScenarioInput(load_scenario(args.input.split(":", 1)[1]))
-            return run(client, source, args.rate, stop, args.exit_at_end, clock=args.clock)
-        if args.input == "keyboard":
-            return run_keyboard(client, args.rate, stop)
-        if args.input == "gamepad":
-            return run_gamepad(client, args.rate, stop)
-        raise SystemExit(f"unknown input {args.input!r}: use scenario:FILE, keyboard or gamepad")
+        status = start(client)
+        if status is None:
+            return 1
+        kind = clock_kind(choice, args)
+        clock = _clock(kind, client)
+        if args.record:
+            recorder = SessionRecorder.for_client(args.record, client, args.input, clock, kind)
+            log.info("recording the session to %s", args.record)
+        if choice.kind == "keyboard":
+            return run_keyboard(client, [e.name for e in status.effectors], args.rate, stop, clock)
+        return run(client, _source(choice, args, client, status), args.rate, stop, clock)
     finally:
+        if recorder is not None:
+            recorder.close()
+            log.info("%d messages recorded to %s", recorder.count, recorder.path)
+        client.release()
         client.close()
         zsession.close_session(session)
-

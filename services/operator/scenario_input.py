@@ -1,7 +1,8 @@
 """``seiko operator --input scenario:FILE``: a scenario played in real time, on the robot's clock.
 
-``ScenarioInput`` turns a scenario's events into commands as their times come; ``RobotClock``
-is the robot's own time, which a scenario is played on by default.
+``ScenarioInput`` turns a scenario's events into commands as their times come (the operator
+loop's ``InputSource``); ``RobotClock`` is the robot's own time, which a scenario is played on
+by default.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ class ScenarioInput:
     every period for its duration: it is the simulation that measures it and feeds it back.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, exit_at_end: bool = True) -> None:
         self.scenario = scenario
+        self.exit_at_end = exit_at_end
         self.pending = list(scenario.events)
         self.targets: dict[str, _Target] = {}
         self.pushes: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (wrench, end time)
@@ -93,7 +95,8 @@ class ScenarioInput:
         log.info("t=%.2f s: %s target %s", elapsed, event.effector, np.round(position, 3).tolist())
 
     def finished(self, elapsed: float) -> bool:
-        return elapsed >= self.scenario.duration
+        """At the scenario's end, when it is to end the loop (``exit_at_end``)."""
+        return self.exit_at_end and elapsed >= self.scenario.duration
 
 
 class RobotClock:
