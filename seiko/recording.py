@@ -17,8 +17,8 @@ format, one JSON object per line::
   at), the operator's identity and input, the ``clock`` its times are on (``robot``: the
   robot's ticks over its rate, the scenario input's default; ``wall``: the operator's monotonic
   clock), ``started`` (UNIX time of t = 0) and ``robot_ticks`` (the robot's tick count at
-  t = 0, when known: it lines a recording up with the robot's references, whose ``seq`` counts
-  ticks).
+  t = 0 — exact on the robot's clock, to a status period on the wall's — when known: it lines
+  a recording up with the robot's references, whose ``seq`` counts its ticks).
 - Every other line is one message the operator sent while it held the lease, ``t`` seconds
   after the start, in sending order (``t`` never decreases). Its other key says what it was:
   ``effectors`` (``cmd/effectors``: each entry the wire's ``EffectorCommand``; ``mode`` is

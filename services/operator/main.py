@@ -85,11 +85,18 @@ def clock_kind(choice: InputChoice, args: argparse.Namespace) -> str:
     return "wall"
 
 
-def _clock(kind: str, client: OperatorClient) -> Callable[[], float]:
+def start_clock(kind: str, client: OperatorClient) -> tuple[Callable[[], float], int | None]:
+    """The input's clock, started (its time 0 is now), and the robot's ticks at its 0: exact on
+    the robot's clock, the newest status's on the wall's."""
     if kind == "wall":
-        return WallClock()
+        clock = WallClock()
+        clock()
+        status = client.latest_status()
+        return clock, status.ticks if status is not None else None
     info = client.info()
-    return RobotClock(client, float(info["rate_hz"]) if info else 500.0)
+    robot_clock = RobotClock(client, float(info["rate_hz"]) if info else 500.0)
+    robot_clock()
+    return robot_clock, robot_clock.origin
 
 
 def _source(choice: InputChoice, args: argparse.Namespace, client: OperatorClient, status: Status) -> InputSource:
@@ -135,9 +142,9 @@ def main(args: argparse.Namespace) -> int:
         if status is None:
             return 1
         kind = clock_kind(choice, args)
-        clock = _clock(kind, client)
+        clock, ticks = start_clock(kind, client)
         if args.record:
-            recorder = SessionRecorder.for_client(args.record, client, args.input, clock, kind)
+            recorder = SessionRecorder.for_client(args.record, client, args.input, clock, kind, ticks)
             log.info("recording the session to %s", args.record)
         if choice.kind == "keyboard":
             return run_keyboard(client, [e.name for e in status.effectors], args.rate, stop, clock)

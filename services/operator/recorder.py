@@ -2,8 +2,8 @@
 
 ``SessionRecorder`` is the ``OperatorClient``'s recorder (it hands over every message it sends
 while it holds the lease); each becomes a line of the session format (``seiko.recording``),
-stamped with the operator loop's clock, written at once (line-buffered: a crash loses at most
-the line being written).
+stamped with the operator loop's clock (its time is the recording's: t = 0 where the loop's
+clock starts), written at once (line-buffered: a crash loses at most the line being written).
 """
 
 from __future__ import annotations
@@ -33,7 +33,6 @@ class SessionRecorder:
     def __init__(self, path: str | Path, header: SessionHeader, clock: Callable[[], float]) -> None:
         self.path = Path(path)
         self.clock = clock
-        self._start = clock()  # t = 0
         self._last = 0.0
         self.count = 0
         self._file = open(self.path, "w", buffering=1)  # noqa: SIM115 - open for the session, closed by close()
@@ -41,11 +40,10 @@ class SessionRecorder:
 
     @classmethod
     def for_client(cls, path: str | Path, client: OperatorClient, input_name: str, clock: Callable[[], float],
-                   clock_kind: str) -> SessionRecorder:
-        """A recorder of ``client``'s session, its header from the robot's ``info`` and status;
-        attached to the client (it records from now on), its t = 0 now."""
+                   clock_kind: str, robot_ticks: int | None) -> SessionRecorder:
+        """A recorder of ``client``'s session, its header from the robot's ``info``; attached to
+        the client (it records from now on). ``robot_ticks``: the robot's ticks at the clock's 0."""
         info = client.info() or {}
-        status = client.latest_status()
         header = SessionHeader(
             robot_id=client.keys.robot_id,
             preset=str(info.get("preset", "")),
@@ -53,8 +51,8 @@ class SessionRecorder:
             operator=client.identity,
             input=input_name,
             clock=clock_kind,
-            started=time.time(),
-            robot_ticks=status.ticks if status is not None else None,
+            started=time.time() - clock(),
+            robot_ticks=robot_ticks,
         )
         recorder = cls(path, header, clock)
         client.recorder = recorder
@@ -62,7 +60,7 @@ class SessionRecorder:
 
     def _now(self) -> float:
         # Never back in time (a robot clock starts again from 0 when the robot restarts).
-        self._last = max(self._last, self.clock() - self._start)
+        self._last = max(self._last, self.clock())
         return self._last
 
     def _write(self, message: Message) -> None:

@@ -107,12 +107,12 @@ class RobotClock:
 
     def __init__(self, client: OperatorClient, rate_hz: float) -> None:
         self.client, self.rate = client, rate_hz
-        self._origin: int | None = None
+        self.origin: int | None = None  # the robot's ticks at time 0 (its first status read)
 
     def __call__(self) -> float:
         status = self.client.latest_status()
         if status is None:
             return 0.0
-        if self._origin is None or status.ticks < self._origin:  # first status, or a restarted robot
-            self._origin = status.ticks
-        return (status.ticks - self._origin) / self.rate
+        if self.origin is None or status.ticks < self.origin:  # first status, or a restarted robot
+            self.origin = status.ticks
+        return (status.ticks - self.origin) / self.rate
