@@ -58,6 +58,7 @@ class PendingControl:
     def __init__(self, replies: zenoh.handlers.Handler) -> None:
         self._replies = replies
         self.reply: ControlReply | None = None  # the robot's answer (None: nobody answered)
+        self.replier = ""  # who answered: its Zenoh session (a restarted robot service is a new one)
         self.done = False
 
     def _take(self, reply: zenoh.Reply) -> None:
@@ -67,6 +68,8 @@ class PendingControl:
             self.reply = ControlReply.decode(reply.ok.payload.to_bytes())
         except ProtocolError as error:
             log.warning("malformed control reply: %s", error)
+            return
+        self.replier = str(reply.replier_id.zid) if reply.replier_id is not None else ""
 
     def poll(self) -> bool:
         """True once the request is over: answered, or timed out with no answer."""
@@ -109,6 +112,7 @@ class OperatorClient:
         # The robot's stamp on the reply that granted the lease: statuses stamped before it may
         # still name the previous holder (they were on their way while the grant went out).
         self.lease_stamp = 0.0
+        self.lease_granter = ""  # the Zenoh session of the robot service that granted it
         self.recorder: Recorder | None = None
         self._effector_pub = zsession.declare_publisher(session, keys.cmd_effectors, "cmd/effectors")
         self._contact_pub = zsession.declare_publisher(session, keys.cmd_contacts, "cmd/contacts")
@@ -178,11 +182,12 @@ class OperatorClient:
     def request_control(self, action: ControlAction, timeout: float = 2.0) -> ControlReply | None:
         return self.ask_control(action, timeout).wait()
 
-    def take_lease(self, reply: ControlReply) -> None:
-        """The robot granted the lease (``reply``): every command carries its token from now on."""
+    def take_lease(self, answer: PendingControl) -> None:
+        """The robot granted the lease (``answer``): every command carries its token from now on."""
         self.holding_lease = True
-        self.sequencer.lease = reply.lease
-        self.lease_stamp = reply.header.stamp
+        self.sequencer.lease = answer.reply.lease
+        self.lease_stamp = answer.reply.header.stamp
+        self.lease_granter = answer.replier
 
     def drop_lease(self) -> None:
         """The lease is gone (the robot ended it): its token is void."""
@@ -194,9 +199,10 @@ class OperatorClient:
         deadline = time.monotonic() + timeout
         last_reason = None
         while time.monotonic() < deadline:
-            reply = self.request_control(ControlAction.ACQUIRE)
+            answer = self.ask_control(ControlAction.ACQUIRE)
+            reply = answer.wait()
             if reply is not None and reply.granted:
-                self.take_lease(reply)
+                self.take_lease(answer)
                 log.info("%s holds the lease of %s", self.identity, self.keys.prefix)
                 return True
             reason = reply.reason if reply else "no robot answered"

@@ -13,7 +13,9 @@ gamepad, replay) keeps its lease, polled once per period by the operator loop (`
   may predate it), the lease is lost: ``loss`` says why, the log says it once;
 - it then asks for the lease again without blocking the loop (``OperatorClient.ask_control``),
   at once and then with a backoff (``first_retry`` doubling up to ``max_retry``), and logs each
-  new refusal reason once, and the recovery.
+  new refusal reason once, and the recovery. When the status left the cause to a guess (its
+  words were in a status we missed), the first answer settles it before the log says it: from
+  another Zenoh session than the one that granted the lease, the robot service restarted.
 
 ``line()`` is the state in a few words, for the keyboard screen.
 """
@@ -50,10 +52,14 @@ class LeaseLoss:
     at: float  # when we noticed (the keeper's clock)
 
 
+RESTARTED = "the robot service restarted: its lease tokens are void"
+GUESSES = (LossCause.TAKEN, LossCause.ENDED)  # causes read from the holder alone, not the robot's words
+
+
 def loss_cause(status: Status, identity: str, restarted: bool) -> tuple[LossCause, str]:
     """Why ``identity`` no longer holds the lease, from the status that says so."""
     if restarted:
-        return LossCause.ROBOT_RESTARTED, "the robot service restarted: its lease tokens are void"
+        return LossCause.ROBOT_RESTARTED, RESTARTED
     # The robot words its lease changes in ``events`` (seiko.services.robot.lease): "lease of X
     # expired: ...", "operator X lost: ...", "lease released by X".
     for event in status.events:
@@ -66,7 +72,7 @@ def loss_cause(status: Status, identity: str, restarted: bool) -> tuple[LossCaus
         if "released" in event:
             return LossCause.RELEASED, event
     if any(event.startswith("initialized from") for event in status.events):
-        return LossCause.ROBOT_RESTARTED, "the robot service restarted: its lease tokens are void"
+        return LossCause.ROBOT_RESTARTED, RESTARTED
     if status.lease_holder:
         return LossCause.TAKEN, f"{status.lease_holder} holds it now"
     return LossCause.ENDED, "nobody holds it now"
@@ -91,6 +97,7 @@ class LeaseKeeper:
         self._retry_at = 0.0
         self._delay = first_retry
         self._refusal: str | None = None
+        self._unsaid = False  # a guessed cause, logged once the first answer settled it
 
     @property
     def holding(self) -> bool:
@@ -118,7 +125,22 @@ class LeaseKeeper:
         self.loss = LeaseLoss(cause, detail, now)
         self.client.drop_lease()
         self._delay, self._retry_at, self._refusal = self.first_retry, now, None
-        log.warning("lease lost (%s): %s; asking for it again", cause.value, detail)
+        self._unsaid = cause in GUESSES
+        if not self._unsaid:
+            self._say_loss()
+
+    def _say_loss(self) -> None:
+        log.warning("lease lost (%s): %s; asking for it again", self.loss.cause.value, self.loss.detail)
+        self._unsaid = False
+
+    def _settle(self, answer: PendingControl) -> None:
+        """The first answer after a guessed loss: from a new robot service, it restarted."""
+        granter = self.client.lease_granter
+        if answer.reply is not None and granter and answer.replier and answer.replier != granter:
+            holder = answer.reply.holder
+            detail = RESTARTED + (f"; {holder} holds it now" if holder and holder != self.client.identity else "")
+            self.loss = LeaseLoss(LossCause.ROBOT_RESTARTED, detail, self.loss.at)
+        self._say_loss()
 
     def _ask(self, now: float) -> None:
         if self._pending is None:
@@ -127,9 +149,12 @@ class LeaseKeeper:
             return
         if not self._pending.poll():
             return
-        reply, self._pending = self._pending.reply, None
+        answer, self._pending = self._pending, None
+        if self._unsaid:
+            self._settle(answer)
+        reply = answer.reply
         if reply is not None and reply.granted:
-            self.client.take_lease(reply)
+            self.client.take_lease(answer)
             self.recoveries += 1
             lost = f" after {now - self.loss.at:.1f} s ({self.loss.cause.value})" if self.loss else ""
             log.info("%s holds the lease of %s again%s", self.client.identity, self.client.keys.prefix, lost)

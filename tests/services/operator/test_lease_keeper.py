@@ -25,8 +25,8 @@ def reply(granted: bool, reason: str, holder: str = "") -> ControlReply:
 
 
 class Pending:
-    def __init__(self, answer: ControlReply | None) -> None:
-        self.reply, self.done = answer, False
+    def __init__(self, answer: ControlReply | None, replier: str) -> None:
+        self.reply, self.replier, self.done = answer, replier if answer is not None else "", False
 
     def poll(self) -> bool:
         self.done = True
@@ -41,7 +41,8 @@ class Client:
 
     def __init__(self) -> None:
         self.feed: deque[Status] = deque()
-        self.holding_lease, self.lease_stamp = True, GRANT_STAMP
+        self.holding_lease, self.lease_stamp, self.lease_granter = True, GRANT_STAMP, "robot-1"
+        self.replier = "robot-1"  # the Zenoh session that answers control requests
         self.answers: deque[ControlReply | None] = deque()
         self.asked: list[float] = []
         self.now = 0.0
@@ -49,8 +50,8 @@ class Client:
     def follow_status(self) -> deque[Status]:
         return self.feed
 
-    def take_lease(self, answer: ControlReply) -> None:
-        self.holding_lease, self.lease_stamp = True, answer.header.stamp
+    def take_lease(self, answer: Pending) -> None:
+        self.holding_lease, self.lease_stamp, self.lease_granter = True, answer.reply.header.stamp, answer.replier
 
     def drop_lease(self) -> None:
         self.holding_lease = False
@@ -58,7 +59,7 @@ class Client:
     def ask_control(self, action: ControlAction, timeout: float) -> Pending:
         assert action is ControlAction.ACQUIRE
         self.asked.append(self.now)
-        return Pending(self.answers.popleft())
+        return Pending(self.answers.popleft(), self.replier)
 
 
 @pytest.fixture
@@ -118,6 +119,29 @@ def test_a_restarted_robot_is_recognised_by_its_first_words_when_its_ticks_passe
     client.feed.append(status(GRANT_STAMP + 60.0, "", 30_000, 600, ("initialized from the preset's default posture",)))
     keeper.update()
     assert keeper.loss.cause is LossCause.ROBOT_RESTARTED
+
+
+def test_a_restarted_robot_whose_words_we_missed_is_told_by_its_new_session_before_the_log_says_why(client, caplog):
+    keeper = keeper_of(client)
+    held(client, keeper, ticks=100, seq=5)
+    client.replier = "robot-2"
+    client.answers.append(reply(True, "granted"))
+    client.feed.append(status(GRANT_STAMP + 60.0, "", 30_000, 600))  # past the old ticks, no words
+    keeper.update()
+    assert keeper.loss.cause is LossCause.ENDED and "lease lost" not in caplog.text, "a guess is not said yet"
+    keeper.update()
+    assert keeper.loss.cause is LossCause.ROBOT_RESTARTED and keeper.holding and client.lease_granter == "robot-2"
+    assert "lease lost (robot restarted): the robot service restarted" in caplog.text
+
+
+def test_a_guessed_loss_answered_by_the_same_robot_stays_a_guess(client, caplog):
+    keeper = keeper_of(client)
+    held(client, keeper)
+    client.answers.append(None)  # and nobody answers
+    client.feed.append(status(GRANT_STAMP + 3.0, "", 2500, 60))
+    keeper.update()
+    keeper.update()
+    assert keeper.loss.cause is LossCause.ENDED and "lease lost (ended): nobody holds it now" in caplog.text
 
 
 def test_a_status_stamped_before_the_grant_does_not_count(client):
