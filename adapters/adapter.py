@@ -2,7 +2,10 @@
 
 An adapter runs a fixed-rate loop around a *backend* (a simulated robot or hardware drivers):
 
-1. take the newest ``reference`` (arrival timed in the subscriber callback, for latency);
+1. take the newest ``reference`` (arrival timed in the subscriber callback, for latency); one
+   older than the reference already applied (a lower ``seq`` *and* an earlier ``stamp``: a
+   message the network delivered late) is dropped, so the joints never go back in time — a
+   restarted robot service starts its ``seq`` again but stamps later, and is followed;
 2. watchdog: without a fresh reference for ``watchdog_timeout`` the backend goes safe
    (``hold``: a simulator keeps its last command, hardware goes to damping);
 3. otherwise command ``joint_positions_ahead`` (and the reference torques as feed-forward),
@@ -104,6 +107,8 @@ class AdapterNode:
         self._last_command_seq = 0
         self.received = 0
         self.malformed = 0
+        self.out_of_order = 0
+        self._applied: tuple[int, float] = (0, -np.inf)  # (seq, stamp) of the newest reference taken
         self.watchdog_trips = 0
         self.holding = True
         self._commanded: np.ndarray | None = None
@@ -145,6 +150,12 @@ class AdapterNode:
             self.malformed += 1
             log.warning("reference for %d joints, this adapter drives %d", reference.tau.shape[0], self.lower.shape[0])
             return None
+        seq, stamp = reference.header.seq, reference.header.stamp
+        if seq < self._applied[0] and stamp < self._applied[1]:
+            self.out_of_order += 1
+            log.warning("reference %d dropped: older than reference %d, already applied", seq, self._applied[0])
+            return None
+        self._applied = (seq, stamp)
         self.received += 1
         if reference.command_seq and reference.command_seq != self._last_command_seq:
             self._last_command_seq = reference.command_seq
@@ -234,6 +245,7 @@ class AdapterNode:
             "overruns": loop.overruns,
             "references": self.received,
             "malformed": self.malformed,
+            "out_of_order": self.out_of_order,
             "watchdog_trips": self.watchdog_trips,
             "commands_seen": len(self.latencies),
             "latency_ms": [latency50 * 1e3, latency99 * 1e3],

@@ -75,20 +75,25 @@ def _run(stack, tmp_path, gateway) -> None:
 
     assert stack.wait_until(lift, timeout=60.0, period=0.01), "the front-left foot was never released and lifted"
 
+    def tracking_error() -> float:
+        """How far the motors are from where PD + feed-forward settles for the last reference.
+
+        The emulated actuators are gravity-free loads, so PD + feed-forward settles at
+        q_ref + τ_ff / kp (kp = 30 Nm/rad in the map): positions, torques and gains all went
+        through the codec and the transmissions."""
+        last = references[-1]
+        return float(np.max(np.abs(states[-1].positions - (last.joint_positions_ahead + last.tau / 30.0))))
+
     def settled() -> bool:
-        """The foot is up and the motors have caught up: the last 50 states move < 1 mrad."""
+        """The foot is up and the motors have caught up: the last 50 states move < 1 mrad and sit
+        where the last reference puts them. (On a loaded machine a late reply can put a joint in
+        damping for a moment, where it also stands still: it must then catch up again.)"""
         client.send_effectors([EffectorCommand("lf_foot", PoseMode.ABSOLUTE, False, foot.position + [0, 0, 0.05], foot.orientation)])
         recent = [state.positions for state in states[-50:]]
-        return len(recent) == 50 and np.ptp(np.array(recent), axis=0).max() < 1e-3
+        return len(recent) == 50 and np.ptp(np.array(recent), axis=0).max() < 1e-3 and tracking_error() < 0.03
 
-    assert stack.wait_until(settled, timeout=60.0, period=0.01)
-    # The motors followed, and the feed-forward torques arrived: the emulated actuators are
-    # gravity-free loads, so PD + feed-forward settles at q_ref + τ_ff / kp (kp = 30 Nm/rad in the
-    # map). Positions, torques and gains all went through the codec and the transmissions.
-    last = references[-1]
-    expected = last.joint_positions_ahead + last.tau / 30.0
-    assert np.max(np.abs(last.tau)) > 3.0  # the feed-forward is not negligible
-    assert np.max(np.abs(states[-1].positions - expected)) < 0.03
+    assert stack.wait_until(settled, timeout=60.0, period=0.01), f"tracking error {tracking_error():.3f} rad"
+    assert np.max(np.abs(references[-1].tau)) > 3.0  # the feed-forward is not negligible
     moved = np.abs(references[-1].joint_positions_ahead - references[0].joint_positions_ahead)
     assert moved[:3].max() > 0.03  # the FL leg really moved (a 5 cm lift)
     del subscribers
