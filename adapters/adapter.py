@@ -37,7 +37,7 @@ import numpy as np
 import zenoh
 
 from seiko.protocol import JointState, Keys, Kind, ProtocolError, Reference, Sequencer, Wrench, WrenchFrame
-from seiko.rate_loop import RateLoop, percentiles
+from seiko.rate_loop import RateLoop, percentiles, realtime_priority
 
 log = logging.getLogger("seiko.adapter")
 
@@ -80,6 +80,10 @@ class AdapterConfig:
     lockstep: bool = False
     lockstep_resend: float = 0.05
     lockstep_timeout: float = 2.0
+    # SCHED_FIFO priority of the loop's thread (0: normal scheduling), below the robot service's
+    # (50): a simulated robot starved by the machine's other work would fall for the scheduler,
+    # and drives left without fresh commands go to damping.
+    realtime_priority: int = 40
 
 
 class AdapterNode:
@@ -223,6 +227,8 @@ class AdapterNode:
                     del self._pushes[name]
 
     def run(self, stop: threading.Event) -> dict:
+        if self.config.realtime_priority and not self.config.lockstep:
+            realtime_priority(self.config.realtime_priority, "adapter loop")
         loop = RateLoop(self.config.rate)
         dt = 1.0 / self.config.rate
         waited = 0

@@ -15,11 +15,15 @@ the wait for the next tick, up to a whole period, drops out of the input-to-outp
 
 from __future__ import annotations
 
+import logging
+import os
 import time
 from collections import deque
 from collections.abc import Callable
 
 import numpy as np
+
+log = logging.getLogger(__name__)
 
 SPIN = 0.0003  # s before the deadline at which sleeping stops and spinning starts
 
@@ -119,3 +123,19 @@ def percentiles(samples, quantiles=(50, 99)) -> list[float]:
     if values.size == 0:
         return [float("nan")] * len(quantiles)
     return [float(np.percentile(values, q)) for q in quantiles]
+
+
+def realtime_priority(priority: int, loop: str) -> str:
+    """Run the calling thread under SCHED_FIFO at ``priority`` (1..99); says what happened.
+
+    A fixed-rate loop under SCHED_FIFO preempts every normally scheduled thread of the machine,
+    so a busy machine delays its ticks by microseconds instead of milliseconds. Needs
+    CAP_SYS_NICE (root, ``setcap cap_sys_nice+ep``, or a systemd unit's CPUSchedulingPolicy);
+    refused, the loop runs at normal priority and the returned text says why."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as error:
+        log.info("%s at normal priority (SCHED_FIFO %d refused: %s)", loop, priority, error)
+        return f"{loop} at normal priority (real-time priority refused: {error})"
+    log.info("%s thread at SCHED_FIFO priority %d", loop, priority)
+    return f"{loop} at real-time priority {priority} (SCHED_FIFO)"

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
 import signal
 import threading
 import time
@@ -53,7 +52,7 @@ from seiko.protocol import (
     WrenchFrame,
     encode_info,
 )
-from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
+from seiko.rate_loop import PhaseAligner, RateLoop, percentiles, realtime_priority
 from seiko.retargeter import Retargeter
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
@@ -254,7 +253,7 @@ class RobotService:
     def run(self, stop: threading.Event) -> dict:
         self.initialize()
         if self.config.realtime_priority:
-            self.events.append(realtime_priority(self.config.realtime_priority))
+            self.events.append(realtime_priority(self.config.realtime_priority, "control loop"))
         if self.config.lockstep:
             self.inbox.joint_state_arrived.set()  # answer the state SEIKO started from: the simulator waits for it
         dt = 1.0 / self.config.rate
@@ -632,17 +631,6 @@ class RobotService:
                 entity.undeclare()
             except Exception:  # noqa: BLE001 - best effort at shutdown
                 pass
-
-
-def realtime_priority(priority: int) -> str:
-    """Run the calling thread under SCHED_FIFO at ``priority``; says what happened."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, OSError, AttributeError) as error:
-        log.info("control loop at normal priority (SCHED_FIFO %d refused: %s)", priority, error)
-        return f"control loop at normal priority (real-time priority refused: {error})"
-    log.info("control loop thread at SCHED_FIFO priority %d", priority)
-    return f"control loop at real-time priority {priority} (SCHED_FIFO)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
