@@ -20,6 +20,7 @@ SUBCOMMANDS = [
     ("operator", "seiko.services.operator.main", "the operator-side process"),
     ("adapter", "seiko.services.adapter.main", "an adapter: simulated robot or CAN drives"),
     ("router", "seiko.services.router", "a Zenoh router: the hub of a multi-machine deployment (TLS, access control)"),
+    ("up", "seiko.services.launch.up", "start the processes a stack file describes; stop them all on Ctrl-C"),
     ("demo", "seiko.services.launch.demo", "robot + simulated robot + scripted operator on this machine"),
     ("monitor", "seiko.services.monitor.monitor", "the Rerun dashboard of a running robot (file, web or native viewer)"),
     ("compare", "seiko.services.launch.compare", "the demo through SEIKO and through plain IK in physics: balance side by side"),

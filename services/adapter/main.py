@@ -32,7 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default="talos", help="robot preset (default: talos)")
     parser.add_argument("--backend", default="kinematic", choices=["kinematic", "mujoco"],
-                        help="simulation backend: kinematic (ideal tracking) or mujoco (physics)")
+                        help="simulation backend: kinematic (ideal tracking, the default) or mujoco (physics, "
+                             "what the demo stack runs)")
     parser.add_argument("--scenario", metavar="FILE", help="mujoco: add this scenario's props (walls, tables)")
     parser.add_argument("--stop-on-fall", type=float, metavar="S",
                         help="mujoco: exit S seconds (simulated) after the robot falls")

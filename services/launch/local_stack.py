@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from seiko.scenario import Scenario, ScenarioError, available_scenarios, load_scenario, scenario_path
+from seiko.services.parent_death import die_with_parent
 
 DEFAULT_SCENARIO = "talos_reach_contact_lift"
 
@@ -42,16 +43,24 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def spawn(args: list[str], log_path: Path) -> subprocess.Popen:
-    """``seiko <args>`` in its own process group, stdout and stderr to ``log_path``."""
-    handle = open(log_path, "w")
-    return subprocess.Popen(
-        [sys.executable, "-m", "seiko.services.cli", *args],
-        stdout=handle,
-        stderr=subprocess.STDOUT,
-        start_new_session=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
+def spawn(args: list[str], log_path: Path, module: str = "seiko.services.cli", terminal: bool = False) -> subprocess.Popen:
+    """``python -m MODULE <args>`` (``seiko <args>`` by default), stopped by the kernel if this
+    process dies (``die_with_parent``; spawn from the main thread).
+
+    It runs in its own process group, so that a Ctrl-C meant for the launcher does not reach it
+    before the launcher stops it in order, with stdout and stderr to ``log_path``. With
+    ``terminal`` (a keyboard operator's screen) it keeps this process's terminal as stdin and
+    stdout, and its process group, the terminal's foreground one: only stderr goes to the log.
+    """
+    with open(log_path, "w") as handle:  # the child has its own copy
+        return subprocess.Popen(
+            [sys.executable, "-m", module, *args],
+            stdout=None if terminal else handle,
+            stderr=handle if terminal else subprocess.STDOUT,
+            start_new_session=not terminal,
+            preexec_fn=die_with_parent(),
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
 
 
 def stop(process: subprocess.Popen, timeout: float = 10.0) -> int:
@@ -73,22 +82,34 @@ def tail(path: Path, lines: int = 15) -> str:
 class LocalStack:
     """The ``seiko`` processes of one run on this machine.
 
-    One loopback endpoint: the robot service listens on it, every other process connects to it.
+    One loopback endpoint and one robot id: the robot service listens on the endpoint, every
+    other ``seiko`` process connects to it, all under ``seiko/<robot_id>/``.
     Each process ``NAME`` logs to ``workdir/NAME.log`` and, when asked, writes its JSON summary
     to ``workdir/NAME.json`` on exit. ``stop`` stops them in the reverse order of their start,
     so the simulated robot ends while references still flow.
     """
 
-    def __init__(self, workdir: Path, port: int = 0) -> None:
+    def __init__(self, workdir: Path, port: int = 0, robot_id: str = "robot") -> None:
         self.workdir = workdir
         workdir.mkdir(parents=True, exist_ok=True)
         self.endpoint = f"tcp/127.0.0.1:{port or free_port()}"
+        self.robot_id = robot_id
         self.processes: dict[str, subprocess.Popen] = {}
 
-    def start(self, name: str, args: list[str], summary: bool = False, listen: bool = False) -> subprocess.Popen:
-        network = ["--listen" if listen else "--connect", self.endpoint]
+    def start(
+        self, name: str, args: list[str], summary: bool = False, listen: bool = False, terminal: bool = False
+    ) -> subprocess.Popen:
+        """``seiko <args>`` on the stack's endpoint (see ``spawn`` for ``terminal``)."""
+        network = ["--listen" if listen else "--connect", self.endpoint, "--robot-id", self.robot_id]
         summary_args = ["--summary", str(self.workdir / f"{name}.json")] if summary else []
-        process = spawn([*args, *network, *summary_args], self.workdir / f"{name}.log")
+        process = spawn([*args, *network, *summary_args], self.workdir / f"{name}.log", terminal=terminal)
+        self.processes[name] = process
+        return process
+
+    def start_program(self, name: str, module: str, args: list[str]) -> subprocess.Popen:
+        """``python -m MODULE <args>``, a process of the stack that is not a ``seiko``
+        subcommand (the CAN motor emulator): its arguments name its endpoints."""
+        process = spawn(args, self.workdir / f"{name}.log", module=module)
         self.processes[name] = process
         return process
 

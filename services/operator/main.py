@@ -64,6 +64,7 @@ def run(
         now = time.monotonic()
         elapsed = robot_clock() if robot_clock is not None else now - start
         if exit_at_end and source.finished(elapsed):
+            log.info("scenario finished after %.1f s", elapsed)
             break
         commands = source.update(client, elapsed)
         client.send_effectors(commands)
