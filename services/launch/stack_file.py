@@ -40,6 +40,7 @@ message names the file and the key: ``demo.toml: adapter.backend: expected one o
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -161,20 +162,20 @@ def parse_stack(text: str, source: Path) -> Stack:
         raise StackFileError(f"{source}: {error}") from None
     base = source.parent
     top = _Table(data, "", source)
+    top.only("robot", "network", "adapter", "operator", "monitor")
     robot = _robot(top.table("robot", required=True), base)
     network = top.table("network")
-    port = network.port("port") if network else None
     if network:
-        network.done()
+        network.only("port")
+    port = network.port("port") if network else None
     adapter = _adapter(top.table("adapter", required=True), base)
     operator = _operator(top.table("operator", required=True), base, robot)
-    monitor_table = top.table("monitor")
-    monitor = _monitor(monitor_table, base) if monitor_table else MonitorSection()
-    top.done()
+    monitor = _monitor(top.table("monitor"), base)
     return Stack(source, robot, adapter, operator, monitor, port)
 
 
 def _robot(table: _Table, base: Path) -> RobotSection:
+    table.only("preset", "id", "rate")
     preset = table.string("preset", required=True)
     if preset not in available_presets():
         path = base / preset
@@ -186,34 +187,32 @@ def _robot(table: _Table, base: Path) -> RobotSection:
         Keys(robot_id)
     except ValueError as error:
         table.fail("id", str(error))
-    section = RobotSection(preset, robot_id, table.number("rate", 500.0))
-    table.done()
-    return section
+    return RobotSection(preset, robot_id, table.number("rate", 500.0))
 
 
 def _adapter(table: _Table, base: Path) -> SimAdapterSection | CanAdapterSection:
     kind = table.choice("kind", ("sim", "can"), required=True)
     if kind == "sim":
-        section = SimAdapterSection(table.choice("backend", BACKENDS, required=True), table.number("rate", None))
-    else:
-        map_path = base / table.string("map", required=True)
-        try:
-            load_joint_map(map_path)
-        except JointMapError as error:
-            table.fail("map", str(error))
-        emulator = table.boolean("emulator", False)
-        interface = table.string("interface", None)
-        if emulator and interface not in (None, "zenoh"):
-            table.fail("interface", f"the emulator is reached over CAN-over-Zenoh: interface must be \"zenoh\", not {interface!r}")
-        section = CanAdapterSection(
-            map_path, "zenoh" if emulator else interface, table.string("channel_prefix", ""), emulator,
-            table.number("rate", None), table.number("driver_rate", None), table.number("reply_timeout", None),
-        )
-    table.done()
-    return section
+        table.only("kind", "backend", "rate")
+        return SimAdapterSection(table.choice("backend", BACKENDS, required=True), table.number("rate", None))
+    table.only("kind", "map", "interface", "channel_prefix", "emulator", "rate", "driver_rate", "reply_timeout")
+    map_path = base / table.string("map", required=True)
+    try:
+        load_joint_map(map_path)
+    except JointMapError as error:
+        table.fail("map", str(error))
+    emulator = table.boolean("emulator", False)
+    interface = table.string("interface", None)
+    if emulator and interface not in (None, "zenoh"):
+        table.fail("interface", f"the emulator is reached over CAN-over-Zenoh: interface must be \"zenoh\", not {interface!r}")
+    return CanAdapterSection(
+        map_path, "zenoh" if emulator else interface, table.string("channel_prefix", ""), emulator,
+        table.number("rate", None), table.number("driver_rate", None), table.number("reply_timeout", None),
+    )
 
 
 def _operator(table: _Table, base: Path, robot: RobotSection) -> OperatorSection:
+    table.only("input", "name", "rate")
     given = table.string("input", required=True)
     name = table.string("name", "operator")
     if not name or any(c in name for c in "/*$?# "):
@@ -223,13 +222,10 @@ def _operator(table: _Table, base: Path, robot: RobotSection) -> OperatorSection
         path, scenario = _scenario(table, given.split(":", 1)[1], base)
         if robot.preset in available_presets() and scenario.robot != robot.preset:
             table.fail("input", f"the scenario is for {scenario.robot!r}, the robot is {robot.preset!r}")
-        section = OperatorSection("scenario", name, rate, path, scenario)
-    elif given in ("keyboard", "gamepad", "none"):
-        section = OperatorSection(given, name, rate)
-    else:
+        return OperatorSection("scenario", name, rate, path, scenario)
+    if given not in ("keyboard", "gamepad", "none"):
         table.fail("input", f"expected one of {', '.join(INPUTS)}, got {given!r}")
-    table.done()
-    return section
+    return OperatorSection(given, name, rate)
 
 
 def _scenario(table: _Table, given: str, base: Path) -> tuple[Path, Scenario]:
@@ -245,29 +241,32 @@ def _scenario(table: _Table, given: str, base: Path) -> tuple[Path, Scenario]:
         table.fail("input", str(error))
 
 
-def _monitor(table: _Table, base: Path) -> MonitorSection:
+def _monitor(table: _Table | None, base: Path) -> MonitorSection:
+    if table is None:
+        return MonitorSection()
+    table.only("save", "serve")
     save = table.string("save", None)
-    section = MonitorSection(base / save if save is not None else None, table.boolean("serve", False))
-    table.done()
-    return section
+    return MonitorSection(base / save if save is not None else None, table.boolean("serve", False))
 
-
-_REQUIRED = object()
 
 
 class _Table:
-    """One TOML table, read key by key: ``done`` rejects the keys nobody read (typos)."""
+    """One TOML table, read key by key, each value checked as it is read."""
 
     def __init__(self, data: dict[str, Any], name: str, source: Path) -> None:
         self.data, self.name, self.source = data, name, source
-        self.read: set[str] = set()
+
+    def only(self, *allowed: str) -> None:
+        """Reject any other key first: a misspelt key would otherwise read as a missing one."""
+        unknown = sorted(set(self.data) - set(allowed))
+        if unknown:
+            self.fail(unknown[0], f"unknown {'key' if self.name else 'table'} (allowed: {', '.join(allowed)})")
 
     def fail(self, key: str, what: str) -> NoReturn:
         where = f"{self.name}.{key}" if self.name else key
         raise StackFileError(f"{self.source}: {where}: {what}")
 
     def _get(self, key: str, default: Any, required: bool) -> Any:
-        self.read.add(key)
         if key not in self.data:
             if required:
                 self.fail(key, "missing" if self.name else "missing table")
@@ -296,7 +295,8 @@ class _Table:
 
     def number(self, key: str, default: float | None) -> float | None:
         value = self._get(key, default, False)
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float) or not value > 0):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                                  or not 0 < value < math.inf):
             self.fail(key, f"expected a positive number, got {value!r}")
         return None if value is None else float(value)
 
@@ -314,9 +314,3 @@ class _Table:
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 65535:
             self.fail(key, f"expected a port (1-65535) or \"free\", got {value!r}")
         return value
-
-    def done(self) -> None:
-        unknown = sorted(set(self.data) - self.read)
-        if unknown:
-            what = "table" if isinstance(self.data[unknown[0]], dict) and not self.name else "key"
-            self.fail(unknown[0], f"unknown {what} (allowed: {', '.join(sorted(self.read))})")

@@ -43,7 +43,7 @@ from seiko.services.launch.stack_file import (
 )
 
 PERIOD = 0.1  # s between two looks at the processes (logs, status line, exits)
-READY_TIMEOUT = 60.0  # s for a process to get ready: imports and model loading on a busy machine
+READY_TIMEOUT = 120.0  # s for a process to get ready: imports and model loading take a minute on a busy machine
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -233,8 +233,9 @@ class Launch:
     def _show(self) -> None:
         if self.screen_taken:
             return
-        status = self.status.latest if self.status else None
-        self.console.set_status(status_line(status, self.status.rate() if self.status else None, self._progress(status)))
+        if self.status is not None:  # once the robot service is started
+            status = self.status.latest
+            self.console.set_status(status_line(status, self.status.rate(), self._progress(status)))
         self.console.pump()
 
     def _progress(self, status) -> str:
