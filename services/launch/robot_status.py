@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import logging
 import threading
-import time
 from collections import deque
 
 import zenoh
@@ -23,7 +22,11 @@ log = logging.getLogger("seiko.up")
 
 
 class StatusWatch:
-    """The newest ``status`` of one robot, and its tick rate over the last second."""
+    """The newest ``status`` of one robot, and its tick rate over the last ``window`` s.
+
+    The rate is timed by the statuses' send stamps, not their arrival: on a busy machine they
+    arrive in bursts (two ticks apart, a microsecond apart), the robot sent them 50 ms apart.
+    """
 
     def __init__(self, endpoint: str, robot_id: str, window: float = 1.0) -> None:
         config = zsession.zenoh_config(listen=("tcp/127.0.0.1:0",), connect=(endpoint,))
@@ -31,7 +34,7 @@ class StatusWatch:
         self.window = window
         self._lock = threading.Lock()
         self._latest: Status | None = None
-        self._ticks: deque[tuple[float, int]] = deque()  # (arrival, ticks)
+        self._ticks: deque[tuple[float, int]] = deque()  # (send stamp, ticks)
         self._subscriber = self.session.declare_subscriber(Keys(robot_id).status, self._on_status)
 
     def _on_status(self, sample: zenoh.Sample) -> None:
@@ -40,13 +43,13 @@ class StatusWatch:
         except ProtocolError as error:
             log.debug("malformed status: %s", error)
             return
-        now = time.monotonic()
+        stamp = status.header.stamp
         with self._lock:
             self._latest = status
-            if self._ticks and status.ticks < self._ticks[-1][1]:  # a restarted robot
-                self._ticks.clear()
-            self._ticks.append((now, status.ticks))
-            while now - self._ticks[0][0] > self.window:
+            if self._ticks and not (status.ticks > self._ticks[-1][1] and stamp > self._ticks[-1][0]):
+                self._ticks.clear()  # a restarted robot (or a status out of order)
+            self._ticks.append((stamp, status.ticks))
+            while stamp - self._ticks[0][0] > self.window:
                 self._ticks.popleft()
 
     @property
@@ -55,9 +58,9 @@ class StatusWatch:
             return self._latest
 
     def rate(self) -> float | None:
-        """Control steps per second over the last ``window``, None before two statuses."""
+        """Control steps per second over the last ``window``; None over less than half of it."""
         with self._lock:
-            if len(self._ticks) < 2 or self._ticks[-1][0] == self._ticks[0][0]:
+            if len(self._ticks) < 2 or self._ticks[-1][0] - self._ticks[0][0] < self.window / 2:
                 return None
             (t0, n0), (t1, n1) = self._ticks[0], self._ticks[-1]
             return (n1 - n0) / (t1 - t0)

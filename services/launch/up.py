@@ -30,6 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from seiko.adapters.sim.balance import balance_rows
+from seiko.protocol import Status
 from seiko.services.launch.console import Console
 from seiko.services.launch.local_stack import LocalStack, free_port
 from seiko.services.launch.robot_status import StatusWatch, status_line
@@ -212,7 +213,8 @@ class Launch:
         """Until the operator ends, a process exits, a signal comes or a scenario overruns."""
         operator = self.local.processes.get("operator")
         scenario = self.stack.operator.scenario
-        deadline = time.monotonic() + 2 * scenario.duration + 60 if scenario else float("inf")
+        # A scenario operator gets READY_TIMEOUT to take the lease, then its script twice its length.
+        deadline = time.monotonic() + READY_TIMEOUT if scenario else float("inf")
         while True:
             if self.signals.signum is not None:
                 return
@@ -224,11 +226,24 @@ class Launch:
                 self.screen_taken = False
                 self.ended = exited
                 return
+            if scenario and self._scenario_began():
+                deadline = time.monotonic() + 2 * scenario.duration + 60
             if time.monotonic() > deadline:
-                self.ended = "timed out: the scenario ran for twice its duration"
+                self.ended = "timed out: " + (
+                    "the scenario ran for twice its duration" if self._scenario_origin is not None
+                    else "the operator never took the lease")
                 return
             self._show()
             self.signals.wait(PERIOD)
+
+    def _scenario_began(self) -> bool:
+        """True once, when the robot's status first names the scenario operator as the lease
+        holder: the scenario's clock starts at that tick, as the operator plays it."""
+        status = self.status.latest
+        if self._scenario_origin is not None or status is None or status.lease_holder != self.stack.operator.name:
+            return False
+        self._scenario_origin = status.ticks
+        return True
 
     def _show(self) -> None:
         if self.screen_taken:
@@ -238,17 +253,13 @@ class Launch:
             self.console.set_status(status_line(status, self.status.rate(), self._progress(status)))
         self.console.pump()
 
-    def _progress(self, status) -> str:
-        """The scenario's own clock (the robot's ticks since its operator took the lease, as the
-        operator plays it), never past its duration."""
+    def _progress(self, status: Status | None) -> str:
+        """The scenario's own clock (the robot's ticks since its operator took the lease), never
+        past its duration: the script ends on that clock, and it may run slower than the wall's."""
         scenario = self.stack.operator.scenario
         if scenario is None or status is None:
             return ""
-        if self._scenario_origin is None and status.lease_holder == self.stack.operator.name:
-            self._scenario_origin = status.ticks
-        if self._scenario_origin is None:
-            return f"scenario 0.0 / {scenario.duration:.0f} s"
-        elapsed = (status.ticks - self._scenario_origin) / self.stack.robot.rate
+        elapsed = 0.0 if self._scenario_origin is None else (status.ticks - self._scenario_origin) / self.stack.robot.rate
         return f"scenario {min(elapsed, scenario.duration):.1f} / {scenario.duration:.0f} s"
 
     def _wait(self, what: str, ready: Callable[[], bool]) -> bool:

@@ -56,6 +56,7 @@ from seiko.services import session as zsession
 from seiko.services import summary as summaries
 from seiko.services.launch.local_stack import free_port
 from seiko.services.monitor.dashboard import APP_ID, Dashboard, blueprint
+from seiko.services.parent_death import die_with_parent
 
 log = logging.getLogger("seiko.monitor")
 
@@ -369,10 +370,12 @@ class ViewerServer:
         self.web_url, self.grpc_url = viewer_urls(self.grpc_port, self.web_port)
         # Its own process group: stopping it reaches the viewer binary even through a wrapper
         # script, and a Ctrl-C meant for the monitor does not kill it before the last flush.
+        # Bound to the monitor's life: a monitor killed outright leaves no viewer behind.
         self.process = subprocess.Popen(
             [rerun_executable(), "--serve-web", "--bind", "127.0.0.1",
              "--port", str(self.grpc_port), "--web-viewer-port", str(self.web_port)],
             stdout=subprocess.DEVNULL, env={**os.environ, "RUST_LOG": "warn"}, start_new_session=True,
+            preexec_fn=die_with_parent(),
         )
         deadline = time.monotonic() + timeout
         while not _listening(self.grpc_port):

@@ -19,7 +19,8 @@ import pytest
 from harness import wait_until
 from leftovers import new_tag, tagged
 
-pytestmark = pytest.mark.integration
+# A whole stack per test, on a shared 2-core machine: minutes when it is busy.
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]
 REPO = Path(__file__).resolve().parents[3]
 DEMO_STACK = REPO / "services" / "launch" / "stacks" / "demo.toml"
 SHORT = (
@@ -54,7 +55,7 @@ class Launcher:
         """The processes it reported: name → pid."""
         return {name: int(pid) for name, pid in re.findall(r"started (\w+) \(pid (\d+)\)", self.output())}
 
-    def wait(self, timeout: float = 120.0) -> int:
+    def wait(self, timeout: float = 240.0) -> int:
         return self.popen.wait(timeout)
 
     def clean_up(self) -> None:
@@ -98,7 +99,7 @@ def kinematic_demo_stack(folder: Path, scenario: str) -> Path:
 def test_up_runs_the_demo_stack_to_its_end(launch, tmp_path):
     stack = kinematic_demo_stack(tmp_path, SHORT)
     launcher = launch(["up", str(stack)], cwd=Path("/"))  # the script is found beside the file, not in the cwd
-    assert launcher.wait(180) == 0, launcher.output()
+    assert launcher.wait(600) == 0, launcher.output()
     out = launcher.output()
     assert set(launcher.started()) == {"robot", "adapter", "operator"}
     assert re.search(r"robot    \| .* running talos at 500 Hz", out), out  # the logs, behind their names
@@ -129,7 +130,7 @@ def test_a_signal_stops_every_process_and_still_prints_the_summary(command, sign
     assert set(started) == {"robot", "adapter", "operator"}
     assert set(started.values()) <= set(tagged(launcher.env))  # the check sees them while they run
     launcher.popen.send_signal(signum)
-    assert launcher.wait(90) == 128 + signum, launcher.output()
+    assert launcher.wait(240) == 128 + signum, launcher.output()
     out = launcher.output()
     assert f"stopping ({signal.Signals(signum).name})" in out
     assert "summary" in out and "control steps" in out, out
@@ -146,7 +147,7 @@ def test_sigkill_of_the_launcher_leaves_no_process_behind(launch, tmp_path):
     launcher.popen.kill()
     launcher.wait(10)
     # The children get SIGTERM from the kernel and stop cleanly, in a few seconds on a busy machine.
-    assert wait_until(lambda: not tagged(launcher.env), timeout=60.0, period=0.2), tagged(launcher.env)
+    assert wait_until(lambda: not tagged(launcher.env), timeout=120.0, period=0.2), tagged(launcher.env)
 
 
 def test_the_can_emulator_stack_comes_up_and_stops_whole(launch, tmp_path):
@@ -157,6 +158,6 @@ def test_the_can_emulator_stack_comes_up_and_stops_whole(launch, tmp_path):
     out = launcher.output()
     assert "emulator | emulator ready: 12 motors" in out and "initialized from measured joint state" in out, out
     launcher.popen.send_signal(signal.SIGTERM)
-    assert launcher.wait(90) == 128 + signal.SIGTERM, launcher.output()
+    assert launcher.wait(240) == 128 + signal.SIGTERM, launcher.output()
     assert "disabled by request" in launcher.output()  # the drives were disabled on the way out
     assert tagged(launcher.env) == {}
