@@ -77,12 +77,17 @@ class Console:
         self._draw_status()
 
     def set_status(self, text: str) -> None:
+        """The status line from now on; "" erases it."""
         self.status = text
+        if not text and self._status_shown:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+            self._status_shown = False
         self._draw_status()
 
     def finish(self) -> None:
         """The last log lines; the status line goes (the summary follows)."""
-        self.status = ""
+        self.set_status("")
         self.pump(final=True)
 
     def _line(self, text: str) -> None:

@@ -147,9 +147,9 @@ class LocalStack:
             time.sleep(period)
         return None
 
-    def stop(self) -> dict[str, int]:
-        """Stop every process, the last started first; their exit codes."""
-        return {name: stop(process) for name, process in reversed(self.processes.items())}
+    def stop(self, timeout: float = 10.0) -> dict[str, int]:
+        """Stop every process, the last started first, each killed after ``timeout`` s; their exit codes."""
+        return {name: stop(process, timeout) for name, process in reversed(self.processes.items())}
 
     def summary(self, name: str) -> dict | None:
         try:

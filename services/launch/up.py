@@ -44,6 +44,7 @@ from seiko.services.launch.stack_file import (
 )
 
 PERIOD = 0.1  # s between two looks at the processes (logs, status line, exits)
+STOP_TIMEOUT = 30.0  # s for a process to stop cleanly (its summary written) before it is killed
 READY_TIMEOUT = 120.0  # s for a process to get ready: imports and model loading take a minute on a busy machine
 
 
@@ -85,7 +86,7 @@ class StopSignals:
     """SIGINT and SIGTERM, noted rather than raised: the launcher looks between its steps, so a
     signal never lands between a spawn and its bookkeeping (an unrecorded child) or inside the
     shutdown. Later signals during the shutdown are ignored: it ends on its own (``stop`` kills
-    a process that does not exit within 10 s)."""
+    a process that does not exit within ``STOP_TIMEOUT``)."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -297,9 +298,10 @@ class Launch:
         signum = self.signals.signum
         why = f"{signal.Signals(signum).name}" if signum is not None else self.ended or "the operator finished"
         self.screen_taken = False
+        self.console.set_status("")  # a run's line: what follows is the shutdown
         self.console.pump()
         self.console.print(f"seiko {self.command}: stopping ({why})")
-        codes = self.local.stop()
+        codes = self.local.stop(STOP_TIMEOUT)
         if self.status is not None:
             self.status.close()
         self.console.finish()
@@ -314,7 +316,7 @@ class Launch:
             print(f"summaries missing; see the logs in {self.local.workdir}\n{self.local.log_tails()}", file=sys.stderr)
             return 128 + self.signals.signum if self.signals.signum is not None else 1
         print(format_summary(robot, adapter))
-        if "operator" in self.local.processes:
+        if self.stack.operator.input == "scenario":  # the other inputs show rejections on their screen
             rejected = self._log("operator").count("robot rejected")
             print(f"  operator rejections logged        {rejected}")
         if self.stack.monitor.save:

@@ -9,10 +9,16 @@ process up) before they signal.
 
 from __future__ import annotations
 
+import fcntl
+import os
+import pty
 import re
 import signal
+import struct
 import subprocess
 import sys
+import termios
+import threading
 from pathlib import Path
 
 import pytest
@@ -161,3 +167,48 @@ def test_the_can_emulator_stack_comes_up_and_stops_whole(launch, tmp_path):
     assert launcher.wait(240) == 128 + signal.SIGTERM, launcher.output()
     assert "disabled by request" in launcher.output()  # the drives were disabled on the way out
     assert tagged(launcher.env) == {}
+
+
+def test_the_keyboard_stack_hands_the_terminal_to_the_operator_until_q(tmp_path):
+    """In a terminal (a pseudo-terminal here) the keyboard operator draws its screen and reads
+    keys; ``q`` ends it, and with it the stack, whose summary follows."""
+    env = {**new_tag(), "TERM": "xterm"}
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+    launcher = subprocess.Popen([sys.executable, "-m", "seiko.services.cli", "up", "talos_keyboard"],
+                                stdin=slave, stdout=slave, stderr=slave, env=env, start_new_session=True)
+    os.close(slave)
+    screen = bytearray()
+
+    def read() -> None:  # drained to the end, so the launcher never blocks on a full terminal
+        while True:
+            try:
+                data = os.read(master, 65536)
+            except OSError:  # every writer closed the terminal
+                return
+            if not data:
+                return
+            screen.extend(data)
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        # The operator's screen (curses redraws only what changes: its title is drawn once, whole).
+        title = b"seiko operator keyboard"
+        assert wait_until(lambda: title in screen or launcher.poll() is not None, 240.0, 0.1)
+        assert title in screen, screen.decode(errors="replace")
+        os.write(master, b"q")
+        code = launcher.wait(240)
+        assert code == 0, f"exit code {code}:\n" + screen.decode(errors="replace")[-5000:]
+        reader.join(10)
+        text = screen.decode(errors="replace")
+        assert "stopping (the operator finished)" in text and "control steps" in text, text
+        assert "\x1b[36mrobot    |" in text  # a terminal gets colour
+        assert tagged(env) == {}
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+            launcher.wait()
+        for pid in tagged(env):
+            subprocess.run(["kill", "-KILL", str(pid)], check=False)
+        os.close(master)
