@@ -17,12 +17,13 @@ $(VENV)/.installed: pyproject.toml
 demo: venv
 	$(BIN)/seiko demo
 
+# Two workers (pytest-xdist): half the wall time on two cores; `pytest` alone runs one.
 test: venv
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist worksteal
 
 # The suite with both cores kept busy beside it: what CI on a shared machine may be like.
 test-loaded: venv
-	$(BIN)/python -m pytest --cpu-hog 2
+	$(BIN)/python -m pytest -n 2 --dist worksteal --cpu-hog 2
 
 bench: venv
 	$(BIN)/seiko bench

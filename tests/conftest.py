@@ -15,6 +15,7 @@ from seiko.retargeter import Retargeter
 from seiko.robot import Robot
 
 DT = 0.002
+_HOGS = pytest.StashKey[list]()
 
 # Hypothesis' deadline and its "too slow" check are wall-clock bounds: a busy machine breaks them, not the code.
 settings.register_profile("suite", deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -28,19 +29,20 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     )
 
 
-@pytest.fixture(scope="session", autouse=True)
-def cpu_hog(request: pytest.FixtureRequest) -> Iterator[None]:
-    """``--cpu-hog N``: N busy processes for the whole session, at the suite's own priority."""
-    hogs = [
-        subprocess.Popen([sys.executable, "-c", "while True: pass"])
-        for _ in range(request.config.getoption("--cpu-hog"))
+def pytest_configure(config: pytest.Config) -> None:
+    """``--cpu-hog N``: N busy processes for the whole run, at the suite's own priority; started
+    once, by the main process (not by each pytest-xdist worker)."""
+    if hasattr(config, "workerinput"):
+        return
+    config.stash[_HOGS] = [
+        subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(config.getoption("--cpu-hog"))
     ]
-    try:
-        yield
-    finally:
-        for hog in hogs:
-            hog.kill()
-            hog.wait()
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    for hog in config.stash.get(_HOGS, []):
+        hog.kill()
+        hog.wait()
 
 
 @pytest.fixture(scope="session")
