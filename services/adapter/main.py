@@ -32,7 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default="talos", help="robot preset (default: talos)")
     parser.add_argument("--backend", default="kinematic", choices=["kinematic", "mujoco"],
-                        help="simulation backend: kinematic (ideal tracking) or mujoco (physics)")
+                        help="simulation backend: kinematic (ideal tracking, the default) or mujoco (physics, "
+                             "what the demo stack runs)")
     parser.add_argument("--scenario", metavar="FILE", help="mujoco: add this scenario's props (walls, tables)")
     parser.add_argument("--stop-on-fall", type=float, metavar="S",
                         help="mujoco: exit S seconds (simulated) after the robot falls")
@@ -41,6 +42,9 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="step the simulation once per reference, with the robot service in lock-step "
                              "(seiko robot --lockstep), instead of in real time")
+    parser.add_argument("--priority", type=int, default=AdapterConfig.realtime_priority, metavar="P",
+                        help="SCHED_FIFO priority of the loop, 1..99, where permitted (0: normal scheduling; "
+                             f"default: {AdapterConfig.realtime_priority}, below the robot service's)")
     parser.add_argument("--name", default="sim", help="adapter identity (default: sim)")
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
     zsession.add_arguments(parser, robot_side=False)
@@ -75,7 +79,8 @@ def main(args: argparse.Namespace) -> int:
         model.lowerPositionLimit[robot.nq_base :],
         model.upperPositionLimit[robot.nq_base :],
         model.velocityLimit[robot.nv_base :],
-        AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name, lockstep=args.lockstep),
+        AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name, lockstep=args.lockstep,
+                      realtime_priority=args.priority),
     )
     try:
         summary = node.run(stop)

@@ -164,6 +164,8 @@ class PygameController:
 class GamepadInput:
     """A controller read every period through its ``GamepadMapping``: the loop's ``InputSource``."""
 
+    name = "gamepad"
+
     def __init__(self, controller: PygameController, mapping: GamepadMapping) -> None:
         self.controller, self.mapping = controller, mapping
         self.selected = mapping.effector

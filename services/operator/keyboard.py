@@ -51,6 +51,8 @@ class KeyboardInput:
     """The key-to-command logic, apart from the screen: keys go in through ``press`` (from any
     thread), the operator loop takes them and the commands in ``update`` (its ``InputSource``)."""
 
+    name = "keyboard"
+
     def __init__(self, client: OperatorClient, effectors: list[str]) -> None:
         self.client = client
         self.effectors = effectors
@@ -261,6 +263,8 @@ def _log_to(messages: deque[str]) -> Iterator[None]:
 class KeyboardScreen:
     """The keyboard input on a curses screen: its keys into ``KeyboardInput``, the robot's state
     drawn at 10 Hz; the loop's ``InputSource``."""
+
+    name = "keyboard"
 
     def __init__(self, screen, ui: KeyboardInput, keeper: LeaseKeeper) -> None:
         self.screen, self.ui, self.keeper = screen, ui, keeper

@@ -27,6 +27,8 @@ log = logging.getLogger("seiko.operator")
 
 
 class InputSource(Protocol):
+    name: str  # what it is, for the log: "scenario", "keyboard", ...
+
     def update(self, client: OperatorClient, elapsed: float) -> list[EffectorCommand] | None:
         """The effector commands to publish now, or None to publish nothing this period (a
         replayed silence); contact requests and the like it sends itself."""
@@ -81,6 +83,7 @@ def run(
     while not stop.is_set():
         elapsed = clock()
         if source.finished(elapsed):
+            log.info("%s finished after %.1f s", source.name, elapsed)
             break
         keeper.update()
         commands = source.update(client, elapsed)

@@ -20,6 +20,8 @@ log = logging.getLogger("seiko.operator")
 
 
 class ReplayInput:
+    name = "replay"
+
     def __init__(self, recording: Recording) -> None:
         self.recording = recording
         self.pending = deque(recording.messages)

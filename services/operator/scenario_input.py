@@ -34,6 +34,8 @@ class ScenarioInput:
     every period for its duration: it is the simulation that measures it and feeds it back.
     """
 
+    name = "scenario"
+
     def __init__(self, scenario: Scenario, exit_at_end: bool = True) -> None:
         self.scenario = scenario
         self.exit_at_end = exit_at_end

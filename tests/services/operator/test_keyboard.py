@@ -103,6 +103,8 @@ class Stalling:
     """An input whose loop the test can stall (a frozen UI thread, a starved machine): its
     process and Zenoh session stay alive, its commands stop."""
 
+    name = "keyboard"
+
     def __init__(self, source: KeyboardInput) -> None:
         self.source = source
         self.stalled = threading.Event()
