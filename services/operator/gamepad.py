@@ -11,7 +11,8 @@ Default layout (an Xbox-style controller as SDL reports it; see ``GamepadLayout`
 
 Sticks command *velocities* (PoseMode.NONE entries): the robot integrates them into the
 effector's target inside its command filter, so releasing the stick stops the motion and
-nothing winds up against a feasibility boundary.
+nothing winds up against a feasibility boundary. ``GamepadInput`` runs in the operator loop
+(``loop``), which keeps the lease and logs what the robot rejects.
 """
 
 from __future__ import annotations

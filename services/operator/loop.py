@@ -8,7 +8,8 @@ the last period goes to the log (the keyboard screen shows the log).
 
 ``start`` is what comes before: the lease and the robot's first status, which the inputs need
 (the effectors to drive). The loop's clock (``WallClock`` or the scenario input's
-``RobotClock``) is the input's time and the session recording's.
+``RobotClock``) is the input's time and the session recording's. The loop ends when the input
+says it is finished (its end is logged: "scenario finished after 13.0 s") or on ``stop``.
 """
 
 from __future__ import annotations

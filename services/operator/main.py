@@ -27,6 +27,7 @@ import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from seiko.protocol import Keys, Status
 from seiko.recording import Recording, RecordingError, load_recording
@@ -38,6 +39,9 @@ from seiko.services.operator.loop import InputSource, WallClock, run, start
 from seiko.services.operator.recorder import SessionRecorder
 from seiko.services.operator.replay_input import ReplayInput
 from seiko.services.operator.scenario_input import RobotClock, ScenarioInput
+
+if TYPE_CHECKING:
+    from seiko.services.operator.gamepad import PygameController
 
 log = logging.getLogger("seiko.operator")
 
@@ -51,7 +55,7 @@ class InputChoice:
     kind: str  # scenario | keyboard | gamepad | replay
     scenario: Scenario | None = None
     recording: Recording | None = None
-    controller: object | None = None  # the gamepad's PygameController
+    controller: PygameController | None = None  # the gamepad's
 
 
 def choose_input(spec: str) -> InputChoice:
@@ -103,6 +107,10 @@ def _source(choice: InputChoice, args: argparse.Namespace, client: OperatorClien
     if choice.kind == "scenario":
         return ScenarioInput(choice.scenario, exit_at_end=args.exit_at_end)
     if choice.kind == "replay":
+        recorded = choice.recording.header.preset
+        info = client.info()
+        if info is not None and info["preset"] != recorded:
+            log.warning("replaying a session recorded on %s to a robot running %s", recorded, info["preset"])
         return ReplayInput(choice.recording)
     from seiko.services.operator.gamepad import gamepad_input
 
