@@ -66,8 +66,11 @@ def choose_input(spec: str) -> InputChoice:
         except (ScenarioError, FileNotFoundError) as error:
             raise ValueError(str(error)) from None
     if spec.startswith("replay:"):
+        path = spec.split(":", 1)[1]
         try:
-            return InputChoice("replay", recording=load_recording(spec.split(":", 1)[1]))
+            return InputChoice("replay", recording=load_recording(path))
+        except FileNotFoundError:
+            raise ValueError(f"no session file {path!r}") from None
         except (RecordingError, OSError) as error:
             raise ValueError(str(error)) from None
     if spec == "keyboard":

@@ -59,10 +59,18 @@ def _replay(path: str, log_path: str | None, solver: str, rerun_path: str | None
     """A recorded session, replayed as the robot service would have applied it (``seiko.replay``)."""
     try:
         recording = load_recording(path)
+    except FileNotFoundError:
+        print(f"seiko retarget: no session file {path!r}", file=sys.stderr)
+        return 2
+    except (RecordingError, OSError) as error:
+        print(f"seiko retarget: {error}", file=sys.stderr)
+        return 2
+    try:
         preset = load_preset(recording.header.preset)
         run = replay_recording(recording, preset, solver, preset.robot())
-    except (RecordingError, PresetError, FileNotFoundError, IsADirectoryError) as error:
-        print(f"seiko retarget: {error}", file=sys.stderr)
+    except (PresetError, KeyError, FileNotFoundError) as error:
+        message = error.args[0] if isinstance(error, KeyError) and error.args else error
+        print(f"seiko retarget: {path}: preset {recording.header.preset!r}: {message}", file=sys.stderr)
         return 2
     header = recording.header
     print(f"session {path}: {header.operator} ({header.input}) on {preset.name} ({solver}), "

@@ -152,13 +152,24 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
     assert len(resent) == len(sent) and all(_same(a, b) for a, b in zip(sent, resent)), "the replay sent what was recorded"
 
 
-def test_retarget_says_what_is_wrong_with_a_session_in_one_line(tmp_path):
+HEADER = ('{"format": "seiko-session", "version": 1, "robot_id": "robot", "preset": "talos", "rate_hz": 500.0, '
+          '"operator": "a", "input": "keyboard", "clock": "wall", "started": 0.0, "robot_ticks": null}')
+
+
+@pytest.mark.parametrize("text, says", [
+    (None, "no session file '{path}'"),
+    ('{"format": "seiko-session", "version": 1}\n', "{path}:1: field 'robot_id' must be a string"),
+    (HEADER.replace('"talos"', '"tallos"') + "\n", "{path}: preset 'tallos': unknown preset 'tallos'"),
+    (HEADER + '\n{"t": 0.1, "contact": "left_hand", "action": "hold"}\n', "{path}:2: field 'action' must be one of"),
+])
+def test_retarget_says_what_is_wrong_with_a_session_in_one_line(tmp_path, text, says):
     session = tmp_path / "broken.jsonl"
-    session.write_text('{"format": "seiko-session", "version": 1}\n')
+    if text is not None:
+        session.write_text(text)
     done = subprocess.run([sys.executable, "-m", "seiko.services.cli", "retarget", str(session)],
                           capture_output=True, text=True, timeout=120)
-    assert done.returncode == 2 and done.stderr.count("\n") == 1
-    assert f"seiko retarget: {session}:1: field 'robot_id' must be a string" in done.stderr
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert done.stderr.startswith("seiko retarget: " + says.format(path=session)), done.stderr
 
 
 def test_the_replay_timeouts_are_the_robot_services():
