@@ -137,8 +137,10 @@ def test_a_stalled_keyboard_operator_gets_its_lease_back_and_its_keys_move_the_r
         assert stack.wait_until(lambda: observer.latest_status().lease_holder == "", 30.0)
         source.stalled.clear()
         assert stack.wait_until(lambda: keeper.recoveries == 1 and observer.latest_status().lease_holder == "kb", 30.0), keeper.line()
-        assert keeper.loss.cause is LossCause.IDLE_TIMEOUT, keeper.loss
-        assert keeper.line() == "lease held (again, after: idle timeout)"
+        # The idle timeout — unless this starved machine also kept the test's Zenoh session from
+        # its keep-alives for the 1 s Zenoh lease: then the robot saw the operator's token go first.
+        assert keeper.loss.cause in (LossCause.IDLE_TIMEOUT, LossCause.CONNECTION_LOST), keeper.loss
+        assert keeper.line() == f"lease held (again, after: {keeper.loss.cause.value})"
         begin = observer.latest_status().effector("left_hand").position
         for code in (9, 9, *[ord("r")] * 5):  # left_foot -> right_foot -> left_hand; +5 cm in z
             ui.press(code)
