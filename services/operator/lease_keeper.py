@@ -23,6 +23,7 @@ gamepad, replay) keeps its lease, polled once per period by the operator loop (`
 from __future__ import annotations
 
 import logging
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -61,9 +62,10 @@ def loss_cause(status: Status, identity: str, restarted: bool) -> tuple[LossCaus
     if restarted:
         return LossCause.ROBOT_RESTARTED, RESTARTED
     # The robot words its lease changes in ``events`` (seiko.services.robot.lease): "lease of X
-    # expired: ...", "operator X lost: ...", "lease released by X".
+    # expired: ...", "operator X lost: ...", "lease released by X". X whole: not alice in alice-2.
+    named = re.compile(rf"(?<![\w-]){re.escape(identity)}(?![\w-])")
     for event in status.events:
-        if identity not in event:
+        if not named.search(event):
             continue
         if "expired" in event:
             return LossCause.IDLE_TIMEOUT, event
@@ -89,7 +91,6 @@ class LeaseKeeper:
         self.statuses = client.follow_status()
         self.loss: LeaseLoss | None = None  # the last loss (kept after a recovery, for the screen)
         self.recoveries = 0
-        self.holder = ""  # who the robot last said holds the lease
         self._ticks = -1
         self._status_seq = 0
         self._last_status = clock()
@@ -116,7 +117,6 @@ class LeaseKeeper:
         restarted = status.ticks < self._ticks or status.header.seq < self._status_seq
         self._ticks, self._status_seq = status.ticks, status.header.seq
         self._last_status = now
-        self.holder = status.lease_holder
         if not self.holding:
             return
         if not restarted and (status.lease_holder == self.client.identity or status.header.stamp <= self.client.lease_stamp):

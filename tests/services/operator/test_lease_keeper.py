@@ -101,6 +101,15 @@ def test_the_robot_words_of_a_loss_name_its_cause_and_the_lease_is_asked_for_at_
     assert f"kb holds the lease of seiko/robot again after 0.0 s ({cause.value})" in caplog.text
 
 
+def test_words_about_another_operator_whose_name_contains_ours_are_not_ours(client):
+    keeper = keeper_of(client)
+    held(client, keeper)
+    client.answers.append(None)
+    client.feed.append(status(GRANT_STAMP + 3.0, "", 2500, 60, ("lease of kb-2 expired: no command for 2.0 s",)))
+    keeper.update()
+    assert keeper.loss.cause is LossCause.ENDED
+
+
 def test_ticks_going_back_are_a_restarted_robot(client):
     keeper = keeper_of(client)
     held(client, keeper, ticks=90_000, seq=900)
