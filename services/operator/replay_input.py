@@ -4,7 +4,8 @@
 recorded on (``seiko.recording``): contact requests, base wrenches and pushes as they were
 sent; each period, the newest effector commands that came due in it — or nothing, where the
 recording has nothing, so that a recorded silence is one again (and freezes the robot as it
-did). It ends with its last message.
+did). Without the lease, messages wait (the robot would refuse them): they go, in order, once
+it is back. It ends with its last message.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ class ReplayInput:
 
     def update(self, client: OperatorClient, elapsed: float) -> list[EffectorCommand] | None:
         due: EffectorsMessage | None = None
-        while self.pending and self.pending[0].t <= elapsed:
+        while client.holding_lease and self.pending and self.pending[0].t <= elapsed:
             message = self.pending.popleft()
             if isinstance(message, EffectorsMessage):
                 due = message

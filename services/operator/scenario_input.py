@@ -32,6 +32,8 @@ class ScenarioInput:
     ``offset`` events are taken from the effector pose the robot reports on ``status`` when the
     event fires. A push (``wrench`` event) goes to a simulated robot on ``sim/push/<effector>``
     every period for its duration: it is the simulation that measures it and feeds it back.
+    Without the lease, events wait: a contact request the robot refused would be lost to the
+    script; they fire, in order, once the lease is back.
     """
 
     name = "scenario"
@@ -44,7 +46,7 @@ class ScenarioInput:
         self.pushes: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (wrench, end time)
 
     def update(self, client: OperatorClient, elapsed: float) -> list[EffectorCommand]:
-        while self.pending and self.pending[0].t <= elapsed:
+        while client.holding_lease and self.pending and self.pending[0].t <= elapsed:
             event = self.pending.pop(0)
             if isinstance(event, WrenchEvent):
                 self.pushes[event.effector] = (np.array(event.wrench), event.t + event.duration)
