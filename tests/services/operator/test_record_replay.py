@@ -1,7 +1,9 @@
 """Record and replay: a scenario operator's session recorded over Zenoh (robot service, kinematic
-adapter, ``seiko operator --record``), replayed offline by ``seiko retarget SESSION.jsonl`` and
-live by ``seiko operator --input replay:SESSION.jsonl``, reproduces the references the robot sent
-live within 1 mm wherever the robot had come to rest.
+adapter, ``seiko operator --record``), replayed offline by ``seiko retarget SESSION.jsonl``,
+reproduces the references the robot sent live within 1 mm wherever the robot had come to rest;
+replayed live by ``seiko operator --input replay:SESSION.jsonl`` on a fresh robot, it sends what
+was recorded and the robot's references are those of the offline replay (hence of the first live
+run) within 1 mm at rest again.
 
 Where it moves, a replay is as far from the live run as the live commands were late: a replay
 applies each command at the time it was recorded, the live robot at the tick it arrived in
@@ -18,14 +20,15 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from harness import ReferenceRecorder, Stack
+import zenoh
+from harness import Stack
 
 from seiko.preset import Preset
-from seiko.protocol import EffectorCommand
+from seiko.protocol import EffectorCommand, Reference
 from seiko.recording import EffectorsMessage, load_recording
 from seiko.replay import ReplayTiming
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(900)]  # two live runs on a busy machine
 
 SCENARIO = """
 robot = "talos"
@@ -50,8 +53,9 @@ t = 7.0
 contact = "left_hand"
 action = "enable"
 """
-# Just before each next command, and at the end: where the robot is at rest (s of robot time).
-AT_REST = (2.4, 4.4, 6.9, 9.4)
+# Where the robot is at rest, before each next command and at the end (s of robot time): the
+# latest live reference in each window is compared, at its own tick (a busy machine drops some).
+AT_REST = ((2.1, 2.45), (4.1, 4.45), (6.5, 6.95), (9.0, 9.45))
 RATE = 500.0
 
 
@@ -62,13 +66,30 @@ def effector_positions(robot, preset: Preset, q: np.ndarray) -> np.ndarray:
     return np.array([data.oMf[robot.frame_id(e.frame)].translation for e in preset.effectors])
 
 
-def live_run(stack: Stack, scenario_input: str, name: str, record: Path) -> tuple[ReferenceRecorder, Path]:
+class References:
+    """Every reference of a run, by the tick that made it (its ``seq``). Buffered on Zenoh's side
+    (no Python per message while the run goes) and decoded when asked: a starved test process
+    then misses none, where a callback would make the robot's publisher drop them."""
+
+    def __init__(self, session: zenoh.Session, key: str) -> None:
+        self.subscriber = session.declare_subscriber(key, zenoh.handlers.RingChannel(60_000))
+        self.by_tick: dict[int, Reference] = {}
+
+    def received(self) -> dict[int, Reference]:
+        while (sample := self.subscriber.try_recv()) is not None:
+            reference = Reference.decode(sample.payload.to_bytes())
+            self.by_tick[reference.header.seq] = reference
+        return self.by_tick
+
+
+def live_run(stack: Stack, scenario_input: str, name: str, record: Path) -> tuple[References, Path]:
     """Robot and kinematic adapter, then one operator process recording its session."""
     stack.robot()
     stack.adapter()
     observer = stack.client("observer")
     stack.wait_ready(observer, timeout=120.0)
-    references = stack.recorder()
+    references = References(stack.session(), stack.keys.reference)
+    assert stack.wait_until(references.received, 60.0), "no reference reaches the test"
     operator = stack.Process.seiko(
         ["operator", "--input", scenario_input, "--name", name, "--exit-at-end", "--record", str(record),
          "--connect", stack.endpoint],
@@ -76,22 +97,32 @@ def live_run(stack: Stack, scenario_input: str, name: str, record: Path) -> tupl
     )
     stack.processes.append(operator)
     assert operator.popen.wait(timeout=300) == 0, operator.log()
+    # The references up to the end reach this process before the robot stops.
+    end = load_recording(record).header.robot_ticks + AT_REST[-1][1] * RATE
+    assert stack.wait_until(lambda: max(references.received()) >= end, 60.0)
     for process in stack.processes:  # the machine to the replay: the run is in the references
         process.stop()
     return references, record
 
 
-def live_at_rest(references: ReferenceRecorder, origin: int, robot, preset: Preset) -> np.ndarray:
-    """The effector positions of the live references at ``AT_REST`` (robot time since ``origin``):
-    a reference's ``seq`` is the tick that made it."""
-    by_tick = {reference.header.seq: reference for _, reference in references.snapshot()}
-    ticks = np.array(sorted(by_tick))
-    positions = []
-    for t in AT_REST:
-        nearest = ticks[np.argmin(np.abs(ticks - (origin + round(t * RATE))))]
-        assert abs(nearest - origin - t * RATE) < 10, f"no reference near t = {t} s"
-        positions.append(effector_positions(robot, preset, by_tick[int(nearest)].q))
-    return np.array(positions)
+def live_at_rest(references: References, origin: int) -> list[tuple[int, np.ndarray]]:
+    """The latest live reference in each ``AT_REST`` window (robot time since ``origin``): its
+    row in a replay's log (row k is after step k + 1) and its configuration."""
+    by_tick = references.received()
+    found = []
+    for start, end in AT_REST:
+        inside = [tick for tick in by_tick if origin + start * RATE <= tick <= origin + end * RATE]
+        assert inside, f"no live reference between t = {start} and {end} s"
+        found.append((max(inside) - origin - 1, by_tick[max(inside)].q))
+    return found
+
+
+def error_to_replay(live: list[tuple[int, np.ndarray]], replay: dict, robot, preset: Preset) -> np.ndarray:
+    """How far (m) each effector is from the replay's, at each rest point: (rest point, effector)."""
+    return np.array([
+        np.linalg.norm(effector_positions(robot, preset, q) - effector_positions(robot, preset, replay["q"][k]), axis=1)
+        for k, q in live
+    ])
 
 
 def commands(recording) -> list[tuple[EffectorCommand, ...]]:
@@ -120,7 +151,7 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
     assert header.robot_ticks is not None and recording.duration > 9.0
     kinds = {type(m).__name__ for m in recording.messages}
     assert kinds == {"EffectorsMessage", "BaseWrenchMessage", "ContactMessage"}, kinds
-    live = live_at_rest(references, header.robot_ticks, talos_robot, talos_preset)
+    live = live_at_rest(references, header.robot_ticks)
 
     # Offline, through the command line.
     log = tmp_path / "replay.npz"
@@ -128,13 +159,12 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert f"session {session}: recorder (scenario:{scenario}) on talos" in done.stdout and "infeasible: 0" in done.stdout
-    arrays = np.load(log)
-    index = [int(round(t * RATE)) - 1 for t in AT_REST]  # the log's t is after each step
-    assert arrays["t"][index] == pytest.approx(AT_REST, abs=1e-9)
-    offline = np.array([effector_positions(talos_robot, talos_preset, arrays["q"][k]) for k in index])
-    error = np.linalg.norm(offline - live, axis=2)  # (rest point, effector)
+    replay = dict(np.load(log))
+    assert replay["t"][[k for k, _ in live]] == pytest.approx([(k + 1) / RATE for k, _ in live], abs=1e-9)
+    error = error_to_replay(live, replay, talos_robot, talos_preset)
     assert error.max() < 1e-3, f"offline replay vs live, mm:\n{np.round(error * 1e3, 3)}"
-    assert np.linalg.norm(live[1, 3] - live[0, 3]) > 0.1, "the right hand moved between two rest points"
+    hand = [effector_positions(talos_robot, talos_preset, q)[3] for _, q in live[:2]]
+    assert np.linalg.norm(hand[1] - hand[0]) > 0.1, "the right hand moved between two rest points"
 
     # Live again, on a fresh robot: the replay input, recording what it sends.
     (tmp_path / "second").mkdir()
@@ -143,11 +173,11 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
         replayed, again = live_run(second, f"replay:{session}", "replayer", tmp_path / "again.jsonl")
         rerecorded = load_recording(again)
         assert rerecorded.header.input == f"replay:{session}" and rerecorded.header.clock == "robot"
-        live_again = live_at_rest(replayed, rerecorded.header.robot_ticks, talos_robot, talos_preset)
+        live_again = live_at_rest(replayed, rerecorded.header.robot_ticks)
     finally:
         second.close()
-    error = np.linalg.norm(live_again - live, axis=2)
-    assert error.max() < 1e-3, f"live replay vs live, mm:\n{np.round(error * 1e3, 3)}"
+    error = error_to_replay(live_again, replay, talos_robot, talos_preset)
+    assert error.max() < 1e-3, f"live replay vs the offline replay (the live run's, within µm), mm:\n{np.round(error * 1e3, 3)}"
     sent, resent = commands(recording), commands(rerecorded)
     assert len(resent) == len(sent) and all(_same(a, b) for a, b in zip(sent, resent)), "the replay sent what was recorded"
 
