@@ -1,7 +1,8 @@
 """The ``seiko`` command line: one entry point, one subcommand per tool or process.
 
 Each subcommand lives in its own module with ``add_arguments(parser)`` and ``main(args) -> int``;
-``SUBCOMMANDS`` lists them.
+``SUBCOMMANDS`` lists them. A ``UsageError`` from a subcommand (``seiko.services.usage``) ends
+it with one line, ``seiko <command>: <message>``, and exit code 2.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ import argparse
 import importlib
 import logging
 import sys
+
+from seiko.services.usage import UsageError
 
 SUBCOMMANDS = [
     # (name, module, help)
@@ -40,12 +43,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.DEBUG if args.verbose else logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-    )
-    return args.func(args)
+    try:
+        args = build_parser().parse_args(argv)
+        logging.basicConfig(
+            level=logging.DEBUG if args.verbose else logging.INFO,
+            format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        )
+        try:
+            return args.func(args)
+        except UsageError as error:
+            # One line whatever the message: a list of problems (a joint map's) is joined.
+            message = "; ".join(line.strip() for line in str(error).splitlines() if line.strip())
+            print(f"seiko {args.command}: {message}", file=sys.stderr)
+            return 2
+    except KeyboardInterrupt:
+        # Ctrl-C where no handler of the command's own takes it: the long-running commands stop
+        # cleanly on SIGINT (and write their summaries) once they have started; before that they
+        # are importing or loading and have nothing to summarize. An interrupt is not a bug.
+        return 130
 
 
 if __name__ == "__main__":

@@ -48,7 +48,7 @@ def main(args: argparse.Namespace) -> int:
         signal.signal(signum, lambda *_: stop.set())
     config = zsession.config_from_arguments(args)
     config.insert_json5("mode", json.dumps("router"))
-    session = zenoh.open(config)
+    session = zsession.open_config(config)
     listener = session.info.declare_link_events_listener(_on_link)
     log.info("router %s up: %s", session.zid(), json.loads(config.get_json("listen/endpoints")))
     try:

@@ -8,6 +8,10 @@ and ``--listen`` then still override its endpoints, so the same binaries run acr
 
 These are transport settings, beside the session code: the wire protocol itself (keys, messages)
 is ``seiko.protocol``, which knows nothing of Zenoh. ``docs/protocol.md`` documents both.
+
+A session Zenoh cannot open — a port already in use, a missing configuration file, certificate
+or password file — is the user's to fix: a ``UsageError`` that names the port, the file and the
+setting, where Zenoh's own message names a Rust source file.
 """
 
 from __future__ import annotations
@@ -15,9 +19,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
 from dataclasses import dataclass
+from pathlib import Path
 
 import zenoh
+
+from seiko.services.usage import UsageError, port_in_use
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +63,18 @@ _PRIORITY = {
     "data": zenoh.Priority.DATA,
 }
 _CONGESTION = {"block": zenoh.CongestionControl.BLOCK, "drop": zenoh.CongestionControl.DROP}
+
+# The settings of a Zenoh configuration that name files (TLS and QUIC share the tls section).
+FILE_SETTINGS = (
+    "transport/link/tls/root_ca_certificate",
+    "transport/link/tls/listen_certificate",
+    "transport/link/tls/listen_private_key",
+    "transport/link/tls/connect_certificate",
+    "transport/link/tls/connect_private_key",
+    "transport/auth/usrpwd/dictionary_file",
+)
+_ADDRESS_IN_USE = re.compile(r"(\[[0-9A-Fa-f:.]+\]:\d+|[\w.-]+:\d+): Address already in use")
+_RUST_LOCATION = re.compile(r"\s+at \S+\.rs:\d+\.?")
 
 
 def zenoh_config(
@@ -96,21 +116,61 @@ def add_arguments(parser: argparse.ArgumentParser, robot_side: bool = False) -> 
 
 
 def config_from_arguments(args: argparse.Namespace) -> zenoh.Config:
+    """The session's configuration; a ``UsageError`` for a bad file or an endpoint Zenoh cannot parse."""
     robot_side = getattr(args, "robot_side", False)
-    if args.zenoh_config:
-        config = zenoh.Config.from_file(args.zenoh_config)
-        if args.connect:
-            config.insert_json5("connect/endpoints", json.dumps(args.connect))
-        if args.listen:
-            config.insert_json5("listen/endpoints", json.dumps(args.listen))
-        return config
-    listen = args.listen or ([ROBOT_ENDPOINT] if robot_side else ["tcp/127.0.0.1:0"])
-    connect = args.connect or ([] if robot_side else [ROBOT_ENDPOINT])
-    return zenoh.Config.from_json5(json.dumps(zenoh_config(listen=tuple(listen), connect=tuple(connect))))
+    config = load_config_file(args.zenoh_config) if args.zenoh_config else None
+    try:
+        if config is not None:
+            if args.connect:
+                config.insert_json5("connect/endpoints", json.dumps(args.connect))
+            if args.listen:
+                config.insert_json5("listen/endpoints", json.dumps(args.listen))
+            return config
+        listen = args.listen or ([ROBOT_ENDPOINT] if robot_side else ["tcp/127.0.0.1:0"])
+        connect = args.connect or ([] if robot_side else [ROBOT_ENDPOINT])
+        return zenoh.Config.from_json5(json.dumps(zenoh_config(listen=tuple(listen), connect=tuple(connect))))
+    except zenoh.ZError as error:
+        raise UsageError(zenoh_reason(error)) from None
+
+
+def load_config_file(path: str) -> zenoh.Config:
+    """A Zenoh configuration file whose files (certificates, keys, passwords) all exist."""
+    if not Path(path).is_file():
+        raise UsageError(f"no such Zenoh configuration file: {path}")
+    try:
+        config = zenoh.Config.from_file(path)
+    except zenoh.ZError as error:
+        raise UsageError(f"{path}: {zenoh_reason(error)}") from None
+    for setting in FILE_SETTINGS:
+        try:
+            named = json.loads(config.get_json(setting))
+        except zenoh.ZError:  # the section is absent altogether
+            continue
+        if isinstance(named, str) and not Path(named).is_file():
+            raise UsageError(f"{path}: {setting}: no such file: {named}")
+    return config
+
+
+def zenoh_reason(error: zenoh.ZError) -> str:
+    """Zenoh's message for a person: a busy port said so, the Rust source locations left out."""
+    text = str(error)
+    busy = _ADDRESS_IN_USE.search(text)
+    if busy:
+        return port_in_use(busy.group(1))
+    return _RUST_LOCATION.sub("", text).strip()
+
+
+def open_config(config: zenoh.Config) -> zenoh.Session:
+    """A session; a ``UsageError`` when Zenoh refuses the configuration (every input to it is the
+    user's: endpoints, certificates, the port it listens on)."""
+    try:
+        return zenoh.open(config)
+    except zenoh.ZError as error:
+        raise UsageError(zenoh_reason(error)) from None
 
 
 def open_session(args: argparse.Namespace) -> zenoh.Session:
-    return zenoh.open(config_from_arguments(args))
+    return open_config(config_from_arguments(args))
 
 
 def close_session(session: zenoh.Session) -> None:

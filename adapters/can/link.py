@@ -91,8 +91,16 @@ class BusLink:
         self.last_error: str | None = None
 
     def open(self) -> None:
-        """Open the bus; exceptions propagate (a bus that cannot open at start-up is a setup error)."""
-        self.bus = self._factory(self.config)
+        """Open the bus; a ``can.CanInitializationError`` naming the channel when it cannot be
+        opened (a bus that cannot open at start-up is a setup error: no interface, no such device)."""
+        try:
+            self.bus = self._factory(self.config)
+        except (can.CanError, OSError, ValueError) as exc:
+            config = self.config
+            mapped = "" if config.channel == config.name else f" (the map's {config.name})"
+            raise can.CanInitializationError(
+                f"cannot open {config.interface} channel {config.channel!r}{mapped}: {exc}"
+            ) from exc
         self.state = LinkState.OK
 
     def close(self) -> None:

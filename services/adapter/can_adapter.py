@@ -16,15 +16,18 @@ import json
 import logging
 import signal
 import threading
+from pathlib import Path
+
+import can
 
 from seiko.adapters.adapter import AdapterConfig, AdapterNode
 from seiko.adapters.can.backend import CanBackend
 from seiko.adapters.can.driver import CanJointDriver
-from seiko.adapters.can.joint_map import load_joint_map
-from seiko.preset import load_preset
+from seiko.adapters.can.joint_map import JointMap, JointMapError, load_joint_map
 from seiko.protocol import Keys
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services import usage
 
 log = logging.getLogger("seiko.adapter")
 
@@ -47,9 +50,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_can(args: argparse.Namespace) -> int:
-    preset = load_preset(args.preset)
-    robot = preset.robot()
-    joint_map = load_joint_map(args.map)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    preset = usage.load_preset(args.preset)
+    robot = usage.build_robot(preset)
+    if not Path(args.map).is_file():
+        raise usage.UsageError(f"no such joint map file: {args.map}")
+    try:
+        joint_map = load_joint_map(args.map)
+    except JointMapError as error:
+        raise usage.UsageError(f"joint map {error}") from None
     if args.interface:
         options = {}
         if args.interface == "zenoh":
@@ -59,13 +70,14 @@ def run_can(args: argparse.Namespace) -> int:
         joint_map = joint_map.with_driver(rate_hz=args.driver_rate)
     if args.reply_timeout:
         joint_map = joint_map.with_driver(reply_timeout=args.reply_timeout)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
     driver = CanJointDriver(joint_map)
     backend = CanBackend(driver, robot.joint_names, robot.nv_base)
-    driver.start()
-    session = zsession.open_session(args)
+    session = zsession.open_session(args)  # first: a mistake there leaves the drives untouched
+    try:
+        driver.start()
+    except can.CanInitializationError as error:  # no such interface or device: the setup, not a bug
+        zsession.close_session(session)
+        raise usage.UsageError(f"{error}{_bus_hint(joint_map)}") from None
     node = None
     try:
         if not driver.enable(timeout=args.enable_timeout):
@@ -88,3 +100,10 @@ def run_can(args: argparse.Namespace) -> int:
     if args.summary:
         summaries.write(args.summary, summary)
     return 0
+
+
+def _bus_hint(joint_map: JointMap) -> str:
+    """What to look at when a SocketCAN bus does not open; nothing to add for other interfaces."""
+    if any(channel.interface == "socketcan" for channel in joint_map.channels.values()):
+        return " (is the interface up? `ip link show`; without hardware, python -m seiko.adapters.can.emulator)"
+    return ""

@@ -12,10 +12,10 @@ import threading
 import time
 
 from seiko.adapters.adapter import AdapterConfig, AdapterNode
-from seiko.preset import load_preset
 from seiko.protocol import Keys
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services import usage
 from seiko.services.adapter import can_adapter
 
 log = logging.getLogger("seiko.adapter")
@@ -53,22 +53,22 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     if args.kind == "can":
         return can_adapter.run_can(args)
-    preset = load_preset(args.preset)
-    robot = preset.robot()
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    preset = usage.load_preset(args.preset)
+    robot = usage.build_robot(preset)
+    # Checked whatever the backend: a misspelt file is a mistake even where props do not apply.
+    props = usage.load_scenario(args.scenario).props if args.scenario else ()
     if args.backend == "mujoco":
         from seiko.adapters.sim.mujoco_backend import standing_backend
-        from seiko.scenario import load_scenario
 
-        props = load_scenario(args.scenario).props if args.scenario else ()
         backend = standing_backend(preset, props, clock=None if args.lockstep else time.perf_counter)
     else:
         from seiko.adapters.sim.kinematic import KinematicBackend
 
         backend = KinematicBackend(robot.q_default[robot.nq_base :])
     model = robot.model
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
     if args.backend == "mujoco" and args.stop_on_fall is not None:
         threading.Thread(target=_stop_after_fall, args=(backend, args.stop_on_fall, stop), daemon=True).start()
     session = zsession.open_session(args)

@@ -54,6 +54,7 @@ from seiko.rate_loop import percentiles
 from seiko.scenario import load_scenario
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services import usage
 from seiko.services.launch.local_stack import free_port
 from seiko.services.monitor.dashboard import APP_ID, Dashboard, blueprint
 from seiko.services.parent_death import die_with_parent
@@ -419,6 +420,18 @@ def rerun_executable() -> str:
     return binary if os.path.exists(binary) else "rerun"
 
 
+def _bindable(port: int) -> bool:
+    """Whether a server could listen on 127.0.0.1:``port`` (SO_REUSEADDR, as servers bind: a
+    port whose connections are closing still counts as free)."""
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
 def _listening(port: int) -> bool:
     try:
         with socket.create_connection(("127.0.0.1", port), timeout=0.2):
@@ -451,8 +464,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     if not (args.save or args.serve or args.viewer):
-        print("seiko monitor: choose a sink: --save FILE.rrd, --serve or --viewer URL", file=sys.stderr)
-        return 2
+        raise usage.UsageError("choose a sink: --save FILE.rrd, --serve or --viewer URL")
+    # The user's files before anything starts (the robot's own preset is only known once it answers).
+    if args.preset:
+        usage.load_preset(args.preset)
+    if args.scenario:
+        usage.load_scenario(args.scenario)
     config = MonitorConfig(
         robot_id=args.robot_id, preset=args.preset, scenario=args.scenario, scene_rate=args.scene_rate,
         plot_rate=args.plot_rate, ghost_rate=args.ghost_rate, info_timeout=args.info_timeout,
@@ -466,6 +483,10 @@ def main(args: argparse.Namespace) -> int:
     if args.save:
         sinks.append(rr.FileSink(args.save))
     if args.serve:
+        for port, option in ((args.grpc_port, "--grpc-port"), (args.web_port, "--web-port")):
+            if port and not _bindable(port):
+                raise usage.UsageError(usage.port_in_use(
+                    f"127.0.0.1:{port}", f"a Rerun viewer already running? {option} chooses another, 0 any free one"))
         try:
             server = ViewerServer(args.grpc_port, args.web_port)
         except (RuntimeError, OSError) as error:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Sequence
 
 import numpy as np
 import zenoh
@@ -40,10 +41,11 @@ log = logging.getLogger("seiko.operator")
 class OperatorClient:
     """The operator's side of the protocol: lease, commands, status."""
 
-    def __init__(self, session: zenoh.Session, keys: Keys, identity: str) -> None:
+    def __init__(self, session: zenoh.Session, keys: Keys, identity: str, endpoints: Sequence[str] = ()) -> None:
         self.session = session
         self.keys = keys
         self.identity = identity
+        self.endpoints = list(endpoints)  # where the session connects: named when no robot answers
         self.sequencer = Sequencer(identity)
         self._status_lock = threading.Lock()
         self.status: Status | None = None
@@ -122,12 +124,20 @@ class OperatorClient:
                 self.sequencer.lease = reply.lease  # every command carries it from now on
                 log.info("%s holds the lease of %s", self.identity, self.keys.prefix)
                 return True
-            reason = reply.reason if reply else "no robot answered"
+            reason = reply.reason if reply else self.no_answer()
             if reason != last_reason:
                 log.warning("lease refused: %s", reason)
                 last_reason = reason
             time.sleep(0.2)
         return False
+
+    def no_answer(self) -> str:
+        """Why no robot answered, naming where it was asked: nothing reachable there at all, or
+        no robot of this id behind what is."""
+        where = ", ".join(self.endpoints) or "the Zenoh network"
+        if not list(self.session.info.links()):
+            return f"no robot answered: nothing reachable at {where} (is `seiko robot` or `seiko router` running there?)"
+        return f"no robot answered on {self.keys.control} via {where} (is its --robot-id {self.keys.robot_id!r}?)"
 
     def release(self) -> None:
         if self.holding_lease:

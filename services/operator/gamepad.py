@@ -26,6 +26,7 @@ import numpy as np
 from seiko.contact import ContactPhase
 from seiko.protocol import EffectorCommand, PoseMode
 from seiko.services.operator.client import OperatorClient
+from seiko.services.usage import UsageError
 
 
 @dataclass(frozen=True)
@@ -132,14 +133,18 @@ class PygameController:
     def __init__(self, index: int = 0) -> None:
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
         os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
-        import pygame
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # its banner is not our output
+        try:
+            import pygame
+        except ImportError:
+            raise UsageError("--input gamepad needs pygame: pip install 'seiko-teleop[gamepad]'") from None
 
         self.pygame = pygame
         pygame.init()
         pygame.joystick.init()
         pygame.event.pump()
         if pygame.joystick.get_count() <= index:
-            raise RuntimeError("no game controller found (is it plugged in? see `ls /dev/input`)")
+            raise UsageError("no game controller found (is it plugged in? see `ls /dev/input`)")
         self.joystick = pygame.joystick.Joystick(index)
         self.joystick.init()
 

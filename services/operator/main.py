@@ -16,6 +16,7 @@ The inputs import the client (``client``); this entry imports the inputs, and no
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import signal
@@ -24,8 +25,8 @@ import time
 from typing import Protocol
 
 from seiko.protocol import EffectorCommand, Keys
-from seiko.scenario import load_scenario
 from seiko.services import session as zsession
+from seiko.services import usage
 from seiko.services.operator.client import OperatorClient
 from seiko.services.operator.gamepad import run_gamepad
 from seiko.services.operator.keyboard import run_keyboard
@@ -104,17 +105,21 @@ def main(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    session = zsession.open_session(args)
-    client = OperatorClient(session, Keys(args.robot_id), identity)
+    # The input first: a misspelt scenario or input is reported before connecting to anything.
+    source = None
+    if args.input.startswith("scenario:"):
+        source = ScenarioInput(usage.load_scenario(args.input.split(":", 1)[1]))
+    elif args.input not in ("keyboard", "gamepad"):
+        raise usage.UsageError(f"unknown input {args.input!r}: use scenario:FILE, keyboard or gamepad")
+    config = zsession.config_from_arguments(args)
+    session = zsession.open_config(config)
+    client = OperatorClient(session, Keys(args.robot_id), identity, json.loads(config.get_json("connect/endpoints")))
     try:
-        if args.input.startswith("scenario:"):
-            source = ScenarioInput(load_scenario(args.input.split(":", 1)[1]))
+        if source is not None:
             return run(client, source, args.rate, stop, args.exit_at_end, clock=args.clock)
         if args.input == "keyboard":
             return run_keyboard(client, args.rate, stop)
-        if args.input == "gamepad":
-            return run_gamepad(client, args.rate, stop)
-        raise SystemExit(f"unknown input {args.input!r}: use scenario:FILE, keyboard or gamepad")
+        return run_gamepad(client, args.rate, stop)
     finally:
         client.close()
         zsession.close_session(session)

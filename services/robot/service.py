@@ -54,8 +54,10 @@ from seiko.protocol import (
 )
 from seiko.rate_loop import PhaseAligner, RateLoop, percentiles, realtime_priority
 from seiko.retargeter import Retargeter
+from seiko.robot import Robot
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services import usage
 from seiko.services.robot.inbox import Inbox, Received
 from seiko.services.robot.lease import Lease
 from seiko.services.robot.rejections import Rejections
@@ -96,12 +98,14 @@ class RobotConfig:
 
 
 class RobotService:
-    def __init__(self, config: RobotConfig, session: zenoh.Session, preset: Preset | None = None) -> None:
+    def __init__(
+        self, config: RobotConfig, session: zenoh.Session, preset: Preset | None = None, robot: Robot | None = None,
+    ) -> None:
         self.config = config
         self.session = session
         self.preset = preset or load_preset(config.preset)
         self.keys = Keys(config.robot_id)
-        self.retargeter = Retargeter(self.preset, solver=config.solver, dt_ahead=config.dt_ahead)
+        self.retargeter = Retargeter(self.preset, robot, solver=config.solver, dt_ahead=config.dt_ahead)
         self.robot = self.retargeter.robot
         if config.plain_ik:
             log.warning("PLAIN IK MODE: no balance, torque or contact constraints and no feasibility check. "
@@ -665,8 +669,11 @@ def main(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    # The user's mistakes (a misspelt preset, a broken model, a busy port) before anything runs.
+    preset = usage.load_preset(args.preset)
+    robot = usage.build_robot(preset)
     session = zsession.open_session(args)
-    service = RobotService(config, session)
+    service = RobotService(config, session, preset, robot)
     try:
         summary = service.run(stop)
     finally:
