@@ -42,6 +42,9 @@ from seiko.rate_loop import RateLoop, percentiles, realtime_priority
 log = logging.getLogger("seiko.adapter")
 
 PUSH_TIMEOUT = 0.1  # s: a push stops this long after its last message
+# s: at most one "holding" line per this, however often the watchdog trips (a loaded machine
+# can stall the references for a watchdog period every few seconds: the log must not flap).
+HOLD_LOG_INTERVAL = 5.0
 
 
 @dataclass
@@ -115,6 +118,10 @@ class AdapterNode:
         self._applied: tuple[int, float] = (0, -np.inf)  # (seq, stamp) of the newest reference taken
         self.watchdog_trips = 0
         self.holding = True
+        self._hold_start = 0.0
+        self._hold_logged_at = -np.inf  # when a hold was last logged
+        self._hold_logged = False  # the current hold was logged, so its end is too
+        self._unlogged_holds = 0  # holds since then, within HOLD_LOG_INTERVAL: counted, not logged
         self._commanded: np.ndarray | None = None
         self._last_reference_time = -np.inf
         self._subscriber = session.declare_subscriber(keys.reference, self._on_reference)
@@ -178,12 +185,12 @@ class AdapterNode:
             self._commanded = target
             self.backend.command(target, reference.tau, reference)
             if self.holding:
-                log.info("references flowing: tracking")
+                self._log_tracking()
             self.holding = False
         elif not fresh and not self.holding:
             self.watchdog_trips += 1
             self.holding = True
-            log.warning("no reference for %.0f ms: holding", self.config.watchdog_timeout * 1e3)
+            self._log_hold()
             self.backend.hold()
         self._apply_pushes(dt)
         measurement = self.backend.step(dt)
@@ -200,6 +207,26 @@ class AdapterNode:
                 publisher = self._wrench_pubs[name] = self._declare(self.keys.wrench(name))
             publisher.put(Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, wrench).encode())
         return measurement
+
+    def _log_hold(self) -> None:
+        """A watchdog hold: logged unless one was within HOLD_LOG_INTERVAL (then counted, and
+        the count told with the next hold that is logged)."""
+        now = self._hold_start = time.perf_counter()
+        self._hold_logged = now - self._hold_logged_at >= HOLD_LOG_INTERVAL
+        if not self._hold_logged:
+            self._unlogged_holds += 1
+            return
+        n = self._unlogged_holds
+        more = f" ({n} more hold{'s' if n > 1 else ''} since the last such line)" if n else ""
+        log.warning("no reference for %.0f ms: holding%s", self.config.watchdog_timeout * 1e3, more)
+        self._hold_logged_at, self._unlogged_holds = now, 0
+
+    def _log_tracking(self) -> None:
+        """References flowing: the first time, and at the end of a hold that was logged."""
+        if self.received == 1:
+            log.info("references flowing: tracking")
+        elif self._hold_logged:
+            log.info("references back after %.0f ms of holding: tracking", (time.perf_counter() - self._hold_start) * 1e3)
 
     def _apply_pushes(self, dt: float) -> None:
         """Fresh pushes act for this tick only, so a stream of them is one continuous push."""
@@ -232,6 +259,7 @@ class AdapterNode:
         loop = RateLoop(self.config.rate)
         dt = 1.0 / self.config.rate
         waited = 0
+        log.info("waiting for references on %s (from seiko robot)", self.keys.reference)
         while not stop.is_set():
             if self.config.lockstep:
                 # Each tick publishes the state the robot answers; step when the answer is here.

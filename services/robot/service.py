@@ -61,6 +61,7 @@ from seiko.services import usage
 from seiko.services.robot.inbox import Inbox, Received
 from seiko.services.robot.lease import Lease
 from seiko.services.robot.rejections import Rejections
+from seiko.services.robot.watchers import ContactPhases, JointStateWatch, OverrunBursts
 
 log = logging.getLogger("seiko.robot")
 
@@ -88,6 +89,7 @@ class RobotConfig:
     align_to_commands: bool = True  # lock the tick phase to the operator's command stream
     admittance: bool = True  # measured wrenches on free effectors move them (seiko.admittance)
     wrench_timeout: float = 0.1  # s after which a measured wrench no longer acts
+    joint_state_timeout: float = 0.5  # s without a joint state: the adapter is reported lost (in the log)
     # Lock-step with a simulator: one tick per measured joint state instead of the clock, so
     # that SEIKO and the simulated robot advance together whatever the machine's load.
     lockstep: bool = False
@@ -139,6 +141,10 @@ class RobotService:
         self.infeasible = 0
         self.loop = RateLoop(config.rate)
         self.aligner = PhaseAligner(1.0 / config.rate)
+        # Change-only log lines: a loop at 500 Hz must not log per tick.
+        self.watch_phases = ContactPhases()
+        self.watch_joint_states = JointStateWatch(config.joint_state_timeout)
+        self.watch_overruns = OverrunBursts(1.0 / config.rate)
 
         s, k, inbox = session, self.keys, self.inbox
         # Operator keys arrive in Zenoh-side ring buffers (no Python per message on arrival) that
@@ -237,10 +243,11 @@ class RobotService:
 
     # --- the loop ----------------------------------------------------------------------------------
 
-    def initialize(self) -> None:
-        """Start SEIKO from the first valid measured joint state, or the default posture."""
+    def initialize(self, stop: threading.Event | None = None) -> None:
+        """Start SEIKO from the first valid measured joint state, or the default posture (at
+        once when ``stop`` is set: a Ctrl-C while waiting)."""
         deadline = time.perf_counter() + self.config.init_timeout
-        while time.perf_counter() < deadline and self.joint_state is None:
+        while time.perf_counter() < deadline and self.joint_state is None and not (stop and stop.is_set()):
             if self.inbox.joint_state_arrived.wait(0.005):
                 self.inbox.joint_state_arrived.clear()
                 self.poll_joint_state()
@@ -255,7 +262,7 @@ class RobotService:
         self.state = "frozen"
 
     def run(self, stop: threading.Event) -> dict:
-        self.initialize()
+        self.initialize(stop)
         if self.config.realtime_priority:
             self.events.append(realtime_priority(self.config.realtime_priority, "control loop"))
         if self.config.lockstep:
@@ -265,6 +272,7 @@ class RobotService:
         self.loop = RateLoop(self.config.rate)
         log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
         while not stop.is_set():
+            self.log_loop_changes(time.perf_counter())
             if self.config.lockstep:
                 # The simulator's next state is the tick (it waits for this reference to step).
                 if not self._wait_for_state(0.1):
@@ -286,6 +294,13 @@ class RobotService:
                 except Exception:  # noqa: BLE001
                     log.exception("status publication failed")
         return self.summary()
+
+    def log_loop_changes(self, now: float) -> None:
+        """Overrun bursts and the adapter's joint states stopping, as they happen (not per tick)."""
+        period = self.loop.periods[-1] if self.loop.periods else 0.0
+        for line in (self.watch_overruns.update(now, self.loop.overruns, period), self.watch_joint_states.check(now)):
+            if line:
+                log.warning("%s", line)
 
     def _wait_for_state(self, timeout: float) -> bool:
         """Lock-step: until the simulator's next state arrives (False after ``timeout`` s),
@@ -334,6 +349,8 @@ class RobotService:
         self.step_times.append(time.perf_counter() - start)
         self.solve_times.append(result.timings.solve)
         self.events.extend(result.events)
+        for line in self.watch_phases.update({name: self.retargeter.phase(name) for name in self.retargeter.effector_names}):
+            log.info("%s", line)
         if not result.ok:
             self.fault(result.fault or "step failed")
             self.publish_held()
@@ -512,6 +529,8 @@ class RobotService:
             self.reject("joints/state: velocities beyond 10x the URDF limits")
             return
         self.joint_state = state
+        if line := self.watch_joint_states.arrived(time.perf_counter(), state.header.sender):
+            log.info("%s", line)
 
     def poll_wrenches(self, now: float) -> None:
         """Measured external wrenches (sensors, simulation) feed the admittance of free effectors."""
