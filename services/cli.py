@@ -12,8 +12,6 @@ import importlib
 import logging
 import sys
 
-from seiko.services.usage import UsageError
-
 SUBCOMMANDS = [
     # (name, module, help)
     ("retarget", "seiko.services.tools.retarget", "run a scenario offline and print a summary"),
@@ -44,23 +42,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        args = build_parser().parse_args(argv)
-        logging.basicConfig(
-            level=logging.DEBUG if args.verbose else logging.INFO,
-            format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-        )
-        try:
-            return args.func(args)
-        except UsageError as error:
-            # One line whatever the message: a list of problems (a joint map's) is joined.
-            message = "; ".join(line.strip() for line in str(error).splitlines() if line.strip())
-            print(f"seiko {args.command}: {message}", file=sys.stderr)
-            return 2
+        return run_subcommand(argv)
     except KeyboardInterrupt:
         # Ctrl-C where no handler of the command's own takes it: the long-running commands stop
         # cleanly on SIGINT (and write their summaries) once they have started; before that they
         # are importing or loading and have nothing to summarize. An interrupt is not a bug.
         return 130
+
+
+def run_subcommand(argv: list[str] | None) -> int:
+    """Parse, configure logging and run the subcommand; a ``UsageError`` becomes one line."""
+    # Imported here, like the subcommands, so that a Ctrl-C while they load (a second or more:
+    # Pinocchio, Zenoh, Rerun) is inside main's guard.
+    from seiko.services.usage import UsageError
+
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return args.func(args)
+    except UsageError as error:
+        # One line whatever the message: a list of problems (a joint map's) is joined.
+        message = "; ".join(line.strip() for line in str(error).splitlines() if line.strip())
+        print(f"seiko {args.command}: {message}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
