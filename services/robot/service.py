@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 import zenoh
 
+from seiko.contact import ContactPhase
 from seiko.feasibility import FeasibilityChecker, WorstMargins
 from seiko.preset import Preset, load_preset
 from seiko.protocol import (
@@ -258,6 +259,7 @@ class RobotService:
         if not ok:
             self.faults.append(f"reset: {self.retargeter.fault}")
         log.info("SEIKO initialized from %s (%s)", source, "ok" if ok else self.retargeter.fault)
+        self.watch_phases.update(self.phases())  # where the contacts start: not a change to log
         self.retargeter.freeze()
         self.state = "frozen"
 
@@ -294,6 +296,10 @@ class RobotService:
                 except Exception:  # noqa: BLE001
                     log.exception("status publication failed")
         return self.summary()
+
+    def phases(self) -> dict[str, ContactPhase]:
+        """Every effector's contact phase now."""
+        return {name: self.retargeter.phase(name) for name in self.retargeter.effector_names}
 
     def log_loop_changes(self, now: float) -> None:
         """Overrun bursts and the adapter's joint states stopping, as they happen (not per tick)."""
@@ -349,7 +355,7 @@ class RobotService:
         self.step_times.append(time.perf_counter() - start)
         self.solve_times.append(result.timings.solve)
         self.events.extend(result.events)
-        for line in self.watch_phases.update({name: self.retargeter.phase(name) for name in self.retargeter.effector_names}):
+        for line in self.watch_phases.update(self.phases()):
             log.info("%s", line)
         if not result.ok:
             self.fault(result.fault or "step failed")
