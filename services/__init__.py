@@ -5,6 +5,7 @@ Installed as ``seiko.services`` (the folder ``services/`` at the top of the repo
     cli          the ``seiko`` command: one subcommand per process or tool
     session      Zenoh sessions and per-key QoS, the same in every process
     summary      run summaries as valid JSON
+    usage        a user's mistakes: one line and exit code 2 (``UsageError``), not a traceback
     router       ``seiko router``: the Zenoh hub of a multi-machine deployment
     robot/       ``seiko robot``: SEIKO at a fixed rate, its command inbox, lease and rejections
     operator/    ``seiko operator``: the Zenoh client and its inputs (scenario, keyboard, gamepad)
@@ -13,6 +14,6 @@ Installed as ``seiko.services`` (the folder ``services/`` at the top of the repo
     launch/      whole stacks on one machine: ``seiko demo``, ``seiko compare``
     tools/       ``seiko retarget`` (offline), ``seiko preset check`` and ``seiko bench``
 
-Imports point down: ``cli`` imports the processes, the processes import ``session`` and
-``summary``, and everything may import ``seiko`` (the algorithm) and ``seiko.adapters``.
+Imports point down: ``cli`` imports the processes, the processes import ``session``,
+``summary`` and ``usage``, and everything may import ``seiko`` (the algorithm) and ``seiko.adapters``.
 """
