@@ -21,7 +21,8 @@ Every message starts with the same header::
 Receivers drop messages whose ``seq`` is not newer than the last one from the same sender
 (out of order, duplicates) and measure latency from ``stamp``. ``lease`` is the token the robot
 gave the operator holding the ``control`` lease: every operator command carries it, anything
-else carries 0. A header is malformed when its stamp is not finite or its seq is 0.
+else carries 0 (the lease is per effector: each holder has its own token, for the effectors it
+holds). A header is malformed when its stamp is not finite or its seq is 0.
 
 Each message (and each struct nested in one, and the header) is a plain dataclass with a
 ``SCHEMA``: its fields in wire order, each a ``Field`` with a wire type (``U8``, ``U32``, ``U64``,
@@ -65,7 +66,7 @@ from seiko.wire import (
     wire_struct,
 )
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 DEFAULT_ROBOT_ID = "robot"
 MAX_NAME = 256  # bytes of a sender or effector name
 
@@ -398,6 +399,7 @@ class EffectorStatus:
     normal_force: float
     position: np.ndarray  # current effector pose of the reference (world)
     orientation: np.ndarray  # quaternion xyzw
+    holder: str = ""  # who holds this effector's lease ("" for nobody)
 
     SCHEMA = Schema(
         Field("name", Str()),
@@ -405,6 +407,7 @@ class EffectorStatus:
         Field("normal_force", F64),
         Field("position", F64s(limit=3)),
         Field("orientation", F64s(limit=4)),
+        Field("holder", Str(MAX_NAME)),
         label="{name}: ",
     )
 
@@ -415,7 +418,9 @@ class Status:
     """The robot service's state, at ~20 Hz.
 
     ``state``: "initializing", "running", "holding" (a fault: the last feasible reference is
-    held) or "frozen" (no live operator command: targets held where the robot is).
+    held) or "frozen" (no live operator command for any effector: targets held where the robot
+    is). ``lease_holder``: the lease holders' names, for display (who holds which effector:
+    ``effectors[].holder``).
     ``rejections``: ``(reason, count)`` of the commands refused since the previous status.
     ``ratios``: the most saturated constraints ``(name, value in [0, 1])``.
     """
@@ -511,30 +516,46 @@ class Wrench:
 @wire_message(Kind.CONTROL_REQUEST)
 @dataclass
 class ControlRequest:
+    """Acquire or release the lease of ``effectors`` (empty: all of them). ``supervisor``: an
+    acquire that takes the effectors from whoever holds them, authorised by ``supervisor_key``
+    (the robot's, from its key file; see docs/protocol.md, *The lease*)."""
+
     header: Header
     action: ControlAction
+    effectors: list[str] = field(default_factory=list)
+    supervisor: bool = False
+    supervisor_key: str = ""
 
-    SCHEMA = Schema(Field("action", Code(ControlAction, "control action")))
+    SCHEMA = Schema(
+        Field("action", Code(ControlAction, "control action")),
+        Field("effectors", List(Str(MAX_NAME), 64)),
+        Field("supervisor", BOOL),
+        Field("supervisor_key", Str(MAX_NAME)),
+        rules=(Rule(lambda m: len(set(m.effectors)) == len(m.effectors), "an effector appears twice in one request"),),
+    )
 
 
 @wire_message(Kind.CONTROL_REPLY)
 @dataclass
 class ControlReply:
-    """``granted``: the requester holds the lease (acquire) or no longer does (release).
-    ``lease``: on a granted acquire, the token every command of the holder must carry in its
-    header (0 otherwise). ``holder``: who holds the lease now ("" for nobody)."""
+    """``granted``: the requester holds the effectors it asked for (acquire) or no longer does
+    (release). ``lease``: on a granted acquire, the token every command of the holder must carry
+    in its header (0 otherwise). ``holder``: the lease holders now, for display ("" for nobody).
+    ``effectors``: the effectors the requester holds after the request."""
 
     header: Header
     granted: bool
     holder: str
     reason: str
     lease: int = 0
+    effectors: list[str] = field(default_factory=list)
 
     SCHEMA = Schema(
         Field("granted", BOOL),
         Field("holder", Str()),
         Field("reason", Str()),
         Field("lease", U64),
+        Field("effectors", List(Str(MAX_NAME), 64)),
     )
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -298,8 +299,9 @@ class Retargeter:
             reason = self.switching.set_push(name, action is ContactAction.PUSH_ON)
         return reason
 
-    def freeze(self) -> None:
-        """Hold every free effector's target where it is now (the operator is gone or silent).
+    def freeze(self, names: Iterable[str] | None = None) -> None:
+        """Hold the target of every free effector among ``names`` (None: all) where it is now
+        (its operator is gone or silent, or another operator takes it over).
 
         The target SEIKO tracks becomes the command; velocity commands and external wrenches
         are dropped; the filters bring a moving target to rest smoothly. The target, not the
@@ -307,7 +309,9 @@ class Retargeter:
         target, the two differ, and holding the pose would release that trade-off and move
         the robot on its own (the demo's base rose 7 mm).
         """
-        for name, effector in self.seiko.effectors.items():
+        effectors = self.seiko.effectors
+        for name in effectors if names is None else names:
+            effector = effectors[name]
             self.velocity_commands[name] = _STILL
             self.external_wrenches[name] = np.zeros(6)
             self.switching.set_normal_force_velocity(name, 0.0)

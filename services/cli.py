@@ -18,6 +18,7 @@ SUBCOMMANDS = [
     ("bench", "seiko.services.tools.bench", "time whole retargeting steps (or --e2e: latency over Zenoh)"),
     ("robot", "seiko.services.robot.service", "the robot-side service: SEIKO at a fixed rate over Zenoh"),
     ("operator", "seiko.services.operator.main", "the operator-side process"),
+    ("freeze", "seiko.services.operator.freeze", "the supervisor's emergency freeze: take every effector, hold every target"),
     ("adapter", "seiko.services.adapter.main", "an adapter: simulated robot or CAN drives"),
     ("router", "seiko.services.router", "a Zenoh router: the hub of a multi-machine deployment (TLS, access control)"),
     ("demo", "seiko.services.launch.demo", "robot + simulated robot + scripted operator on this machine"),

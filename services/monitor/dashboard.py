@@ -26,7 +26,8 @@ Entities::
     /plots/forces/normal              normal force per effector (N; 0 when disabled)
     /plots/ratios/*                   friction and CoP ratios per contact; the robot's ten most saturated constraints
     /plots/equilibrium/base_residual  max |base row of G(q) - sum J^T lambda| (N, Nm)
-    /states/contacts/<effector>, /states/robot, /states/lease    state lanes
+    /states/contacts/<effector>, /states/robot, /states/lease  state lanes
+    /states/leases/<effector>         who holds each effector's lease
     /log                              contact changes, events, rejections, faults, lease and liveliness
 
 Rows are buffered per entity and sent at ``flush``: several rows in one ``send_columns`` (scalars

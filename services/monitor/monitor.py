@@ -283,6 +283,8 @@ class Monitor:
             dashboard.scalar(f"/plots/ratios/top/{name}", t, value)
         dashboard.state("robot", t, status.state, describe="robot")
         dashboard.state("lease", t, status.lease_holder or "nobody", describe="lease holder")
+        for effector in status.effectors:  # the lease is per effector: who drives each one
+            dashboard.state(f"leases/{effector.name}", t, effector.holder or "nobody")
         for event in status.events:
             dashboard.text(t, event)
         for fault in status.faults:

@@ -1,9 +1,11 @@
 """The operator's side of the protocol over Zenoh: the lease, commands, and the robot's status.
 
 ``OperatorClient`` is what every operator input (scenario, keyboard, gamepad) drives: it acquires
-the robot's ``control`` lease, declares the operator's liveliness, publishes effector commands,
-contact requests, base wrenches and simulated pushes, and keeps the newest ``status`` with the
-rejections and events the robot reported.
+the robot's ``control`` lease for the effectors it drives (all of them unless told otherwise;
+as the supervisor, with the robot's supervisor key, whoever holds them), declares the
+operator's liveliness, publishes effector commands, contact requests, base wrenches and
+simulated pushes, and keeps the newest ``status`` with the rejections and events the robot
+reported.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Sequence
 
 import numpy as np
 import zenoh
@@ -38,12 +41,23 @@ log = logging.getLogger("seiko.operator")
 
 
 class OperatorClient:
-    """The operator's side of the protocol: lease, commands, status."""
+    """The operator's side of the protocol: lease, commands, status.
 
-    def __init__(self, session: zenoh.Session, keys: Keys, identity: str) -> None:
+    ``effectors``: those this operator drives, the lease it asks for (empty: all of them).
+    ``supervisor_key``: the robot's supervisor key: ``acquire`` then takes the effectors from
+    whoever holds them (docs/protocol.md, *The lease*).
+    """
+
+    def __init__(
+        self, session: zenoh.Session, keys: Keys, identity: str, effectors: Sequence[str] = (),
+        supervisor_key: str | None = None,
+    ) -> None:
         self.session = session
         self.keys = keys
         self.identity = identity
+        self.wanted = list(effectors)
+        self.supervisor_key = supervisor_key
+        self.effectors: list[str] = []  # what the robot's last granted reply says this client holds
         self.sequencer = Sequencer(identity)
         self._status_lock = threading.Lock()
         self.status: Status | None = None
@@ -102,7 +116,14 @@ class OperatorClient:
         return None
 
     def request_control(self, action: ControlAction, timeout: float = 2.0) -> ControlReply | None:
-        request = ControlRequest(self.sequencer.header(Kind.CONTROL_REQUEST), action)
+        """An acquire of this client's effectors (a supervisor's with its key), or a release of
+        all it holds."""
+        acquire = action is ControlAction.ACQUIRE
+        supervise = acquire and self.supervisor_key is not None
+        request = ControlRequest(
+            self.sequencer.header(Kind.CONTROL_REQUEST), action, self.wanted if acquire else [], supervise,
+            self.supervisor_key if supervise else "",
+        )
         for reply in self.session.get(self.keys.control, payload=request.encode(), timeout=timeout):
             if reply.ok is not None:
                 try:
@@ -112,7 +133,8 @@ class OperatorClient:
         return None
 
     def acquire(self, timeout: float = 10.0) -> bool:
-        """Ask for the lease until granted or ``timeout``; logs why it is refused."""
+        """Ask for the lease of this client's effectors until granted or ``timeout``; logs why
+        it is refused."""
         deadline = time.monotonic() + timeout
         last_reason = None
         while time.monotonic() < deadline:
@@ -120,7 +142,8 @@ class OperatorClient:
             if reply is not None and reply.granted:
                 self.holding_lease = True
                 self.sequencer.lease = reply.lease  # every command carries it from now on
-                log.info("%s holds the lease of %s", self.identity, self.keys.prefix)
+                self.effectors = list(reply.effectors)
+                log.info("%s holds the lease of %s on %s", self.identity, ", ".join(self.effectors), self.keys.prefix)
                 return True
             reason = reply.reason if reply else "no robot answered"
             if reason != last_reason:
@@ -134,6 +157,13 @@ class OperatorClient:
             self.request_control(ControlAction.RELEASE)
             self.holding_lease = False
             self.sequencer.lease = 0
+            self.effectors = []
+
+    def holds_its_lease(self, status: Status) -> bool:
+        """Whether ``status`` says this client holds every effector it was granted (and some):
+        False after a robot restart, a preemption, or the lease's end."""
+        holders = {e.name: e.holder for e in status.effectors}
+        return bool(self.effectors) and all(holders.get(name) == self.identity for name in self.effectors)
 
     def send_effectors(self, commands: list[EffectorCommand]) -> None:
         message = EffectorCommands(self.sequencer.header(Kind.EFFECTOR_COMMANDS), commands)

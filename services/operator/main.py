@@ -72,7 +72,7 @@ def run(
         for event in client.drain_events():
             log.info("robot: %s", event)
         status = client.latest_status()
-        if status is not None and status.lease_holder != client.identity and now - last_lease_check > 0.5:
+        if status is not None and not client.holds_its_lease(status) and now - last_lease_check > 0.5:
             # The robot restarted (or revoked us): ask again.
             last_lease_check = now
             log.warning("lease held by %r, not us: re-acquiring", status.lease_holder or "nobody")
@@ -91,6 +91,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--input", default="keyboard", help="scenario:FILE | keyboard | gamepad (default: keyboard)")
     parser.add_argument("--rate", type=float, default=100.0, help="command rate, Hz (default: 100)")
     parser.add_argument("--name", default=None, help="operator identity (default: operator-<pid>)")
+    parser.add_argument("--effectors", default="", metavar="NAMES",
+                        help="comma-separated effectors to acquire and drive, e.g. left_hand (default: all); "
+                             "commands for the others are rejected")
     parser.add_argument("--exit-at-end", action="store_true", help="stop when a scenario ends")
     parser.add_argument("--clock", choices=["robot", "wall"], default="robot",
                         help="a scenario's time: the robot's own (its ticks; the default: a slow robot slows "
@@ -104,7 +107,7 @@ def main(args: argparse.Namespace) -> int:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     session = zsession.open_session(args)
-    client = OperatorClient(session, Keys(args.robot_id), identity)
+    client = OperatorClient(session, Keys(args.robot_id), identity, [n for n in args.effectors.split(",") if n])
     try:
         if args.input.startswith("scenario:"):
             source = ScenarioInput(load_scenario(args.input.split(":", 1)[1]))

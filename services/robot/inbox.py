@@ -2,12 +2,13 @@
 
 Each arriving message (the robot service drains them from Zenoh's ring buffers while it waits
 for its tick) gets only what is cheap, before any message body is decoded: read the header,
-check its kind, and for operator keys (``cmd/*``) check the lease — sender *and* token
-(``seiko.services.robot.lease``) — and a per-key rate limit. A stranger's flood then costs a header read
-per message and never displaces the lease holder's commands. What is kept waits for the control
-loop, bounded:
+check its kind, and for operator keys (``cmd/*``) check the lease — sender *and* token of a
+holder (``seiko.services.robot.lease``) — and a per-key rate limit. A stranger's flood then costs
+a header read per message and never displaces a lease holder's commands. Which effectors a holder
+may command is the loop's check, against the lease as it is when the command is applied. What is
+kept waits for the control loop, bounded:
 
-- ``cmd/effectors``: the newest accepted message only (each one supersedes the last);
+- ``cmd/effectors``: the newest accepted message of each holder (each supersedes its last);
 - ``cmd/contacts``, ``cmd/base_wrench``: in order, up to a queue length (overflow is rejected);
 - ``wrench/<effector>``: the newest per known effector; ``joints/state``: the newest.
 
@@ -66,7 +67,7 @@ class Inbox:
     ) -> None:
         self.lease, self.rejections, self.effectors = lease, rejections, effectors
         self._lock = threading.Lock()
-        self._effector_command: Received | None = None
+        self._effector_commands: dict[str, Received] = {}  # by sender: holders only
         self._contacts: deque[Received] = deque()
         self._base_wrenches: deque[Received] = deque()
         self._wrenches: dict[str, Received] = {}
@@ -91,13 +92,13 @@ class Inbox:
         return Received(payload, header, time.perf_counter())
 
     def _operator(self, sample: zenoh.Sample, key: str, kind: Kind) -> Received | None:
-        """An operator command: from the lease holder, with its token, within the rate limit."""
+        """An operator command: from a lease holder, with its token, within the rate limit."""
         payload = sample.payload.to_bytes()
-        token = self.lease.token  # an int read: no lock needed to compare against it
+        tokens = self.lease.tokens  # a frozenset the lease replaces, never mutates: no lock needed
         if len(payload) > _SENDER and payload[0] == SCHEMA_VERSION and payload[1] == kind and (
-            not token or int.from_bytes(payload[_LEASE:_SENDER], "little") != token
+            int.from_bytes(payload[_LEASE:_SENDER], "little") not in tokens
         ):
-            # The flood path: not the holder's token. Counted by (key, sender bytes); the reason is
+            # The flood path: no holder's token. Counted by (key, sender bytes); the reason is
             # worded once per status (``flush``), not per message.
             size = payload[_SENDER]
             self._refused[(key, payload[_SENDER + 1 : _SENDER + 1 + min(size, 64)] if size < 0x80 else b"?")] += 1
@@ -106,11 +107,10 @@ class Inbox:
         if received is None:
             return None
         header = received.header
-        refused = self.lease.check(header.sender, header.lease)
+        refused = self.lease.admit(header.sender, header.lease, received.arrival)
         if refused is not None:
             self.rejections.add(f"{key} from {header.sender or '?'}: {refused}")
             return None
-        self.lease.heard(received.arrival)
         with self._lock:
             allowed = self._buckets[key].take(received.arrival)
         if not allowed:
@@ -122,7 +122,7 @@ class Inbox:
         received = self._operator(sample, "cmd/effectors", Kind.EFFECTOR_COMMANDS)
         if received is not None:
             with self._lock:
-                self._effector_command = received
+                self._effector_commands[received.header.sender] = received
 
     def on_contact_command(self, sample: zenoh.Sample) -> None:
         self._enqueue(self._operator(sample, "cmd/contacts", Kind.CONTACT_COMMAND), self._contacts, "cmd/contacts")
@@ -161,24 +161,17 @@ class Inbox:
         if not self._refused:
             return
         refused, self._refused = self._refused, Counter()
-        holder = self.lease.current()
         for (key, sender), count in refused.items():
             name = sender.decode(errors="replace") or "?"
-            if holder is None:
-                why = "not the lease holder (nobody holds it)"
-            elif name == holder:
-                why = "wrong lease token"
-            else:
-                why = f"not the lease holder ({holder})"
-            self.rejections.add(f"{key} from {name}: {why}", count)
+            self.rejections.add(f"{key} from {name}: {self.lease.refusal(name)}", count)
 
     # --- the loop's side -------------------------------------------------------------------------
 
-    def effector_command(self) -> Received | None:
-        """The newest effector command kept since the last call."""
+    def effector_commands(self) -> list[Received]:
+        """The newest effector command of each holder kept since the last call."""
         with self._lock:
-            received, self._effector_command = self._effector_command, None
-            return received
+            received, self._effector_commands = self._effector_commands, {}
+            return list(received.values())
 
     def contact_commands(self) -> list[Received]:
         with self._lock:

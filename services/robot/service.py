@@ -1,7 +1,7 @@
 """``seiko robot``: the robot-side service — SEIKO at a fixed rate behind Zenoh.
 
-Each tick (default 500 Hz): take the operator's commands (sorted as they arrive by
-``seiko.services.robot.inbox``: the lease holder's, with its token, within a rate limit), validate them
+Each tick (default 500 Hz): take the operators' commands (sorted as they arrive by
+``seiko.services.robot.inbox``: the lease holders', with their tokens, within a rate limit), validate them
 (decodable, newer than the last one, fresh and not from the future, known effectors, finite,
 unit quaternions, sane magnitudes — anything else is rejected and counted per reason on
 ``status``), apply the newest, step the retargeter, check the result with the independent
@@ -9,9 +9,12 @@ feasibility check, publish it on ``reference`` — or, on any fault, publish the
 reference again and continue from its state. ``status`` goes out at ~20 Hz; ``info`` and
 ``control`` (the operator lease, ``seiko.services.robot.lease``) are queryables.
 
-Safety: one operator commands at a time; losing the lease holder (its liveliness token
-disappears: killed, crashed, or frozen past its lease) or its commands going stale freezes every
-target at the current feasible pose. Measured wrenches and joint states are validated too.
+Safety: the lease is per effector (``seiko.services.robot.lease``): an operator commands only
+the effectors it holds, several operators at once. Losing a holder (its liveliness token
+disappears: killed, crashed, or frozen past its lease), its commands going stale, or its
+effectors changing hands (released, preempted by the supervisor) freezes the targets of those
+effectors at the current feasible pose; the other holders keep driving theirs. Measured wrenches
+and joint states are validated too.
 Nothing that arrives over the network can raise out of the loop or put a non-finite number into
 SEIKO's state.
 """
@@ -60,6 +63,7 @@ from seiko.services import summary as summaries
 from seiko.services.robot.inbox import Inbox, Received
 from seiko.services.robot.lease import Lease
 from seiko.services.robot.rejections import Rejections
+from seiko.services.supervisor_key import load_or_create
 
 log = logging.getLogger("seiko.robot")
 
@@ -73,8 +77,9 @@ class RobotConfig:
     robot_id: str = "robot"
     rate: float = 500.0  # Hz
     init_timeout: float = 1.0  # s to wait for a measured joint state at start
-    command_timeout: float = 0.5  # s without a command from the lease holder: targets freeze
-    lease_timeout: float = 2.0  # s without one: the lease ends (seiko.services.robot.lease)
+    command_timeout: float = 0.5  # s without a command from a lease holder: its targets freeze
+    lease_timeout: float = 2.0  # s without one: its lease ends (seiko.services.robot.lease)
+    supervisor_key: str | None = None  # the supervisor key file (seiko.services.supervisor_key); None: no supervisor
     max_command_age: float = 0.5  # s; older stamps are stale (needs synced clocks; 0 disables)
     max_clock_ahead: float = 0.5  # s a stamp may lie in the future (clock skew); checked with the age
     max_command_rate: float = 1000.0  # messages/s per operator key (cmd/*)
@@ -113,7 +118,8 @@ class RobotService:
         # One sequence per key (reference, status, control): a gap in a stream's seq is what a
         # receiver missed of it.
         self.sequencers = {kind: Sequencer(f"robot/{config.robot_id}") for kind in (Kind.REFERENCE, Kind.STATUS, Kind.CONTROL_REPLY)}
-        self.lease = Lease(config.lease_timeout)
+        key = load_or_create(config.supervisor_key) if config.supervisor_key else None
+        self.lease = Lease(self.retargeter.effector_names, config.lease_timeout, key)
         self.rejections = Rejections()
         self.inbox = Inbox(self.lease, self.rejections, self.effector_names, config.max_command_rate)
         self.events: list[str] = []
@@ -121,9 +127,10 @@ class RobotService:
         self.fault_count = 0
         self.state = "initializing"
         self.last_seq: dict[tuple[str, str], int] = {}
-        self.last_command: EffectorCommands | None = None
-        self.last_command_time = -np.inf  # perf_counter of the newest accepted command
-        self.frozen = True
+        self.last_command: EffectorCommands | None = None  # the newest accepted, of any holder
+        # Each holder's newest accepted command and when it was accepted (perf_counter).
+        self.drivers: dict[str, tuple[EffectorCommands, float]] = {}
+        self.frozen = set(self.effector_names)  # effectors whose targets are held: nobody drives them
         self.last_feasible: Reference | None = None
         self.joint_state: JointState | None = None  # the newest valid measurement
         self._tick_start = time.perf_counter()
@@ -170,7 +177,8 @@ class RobotService:
             query.reply(self.keys.info, encode_info(self.info()))
 
     def _on_control(self, query: zenoh.Query) -> None:
-        """Acquire or release the lease; every request gets a ControlReply, a malformed one too."""
+        """Acquire or release effectors' leases; every request gets a ControlReply, a malformed
+        one too."""
         with query:
             try:
                 if query.payload is None:
@@ -179,22 +187,26 @@ class RobotService:
             except ProtocolError as error:
                 reason = f"malformed control request: {error}"
                 self.reject(reason)
-                reply = ControlReply(self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), False, self.lease.current() or "", reason)
+                reply = ControlReply(self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), False, self.lease.summary(), reason)
                 query.reply(self.keys.control, reply.encode())
                 return
-            header, token = request.header, 0
+            header = request.header
             if request.action is ControlAction.ACQUIRE:
-                granted, reason, token = self.lease.acquire(header.sender, header.lease)
-                if granted:
-                    # A (re)started operator counts its sequence numbers from 1 again.
-                    for key in [k for k in self.last_seq if k[0] == header.sender]:
+                decision = self.lease.acquire(
+                    header.sender, header.lease, request.effectors, request.supervisor, request.supervisor_key
+                )
+                if decision.granted and decision.token != header.lease:
+                    # A new grant: a (re)started operator counts its sequence numbers from 1 again.
+                    # (list(): a copy taken at once, while the loop may add keys.)
+                    for key in [k for k in list(self.last_seq) if k[0] == header.sender]:
                         del self.last_seq[key]
             else:
-                granted, reason = self.lease.release(header.sender, header.lease)
-            if not granted:
-                self.reject(f"control {request.action.name.lower()} from {header.sender or '?'}: {reason}")
+                decision = self.lease.release(header.sender, header.lease, request.effectors)
+            if not decision.granted:
+                self.reject(f"control {request.action.name.lower()} from {header.sender or '?'}: {decision.reason}")
             reply = ControlReply(
-                self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), granted, self.lease.current() or "", reason, token
+                self.sequencers[Kind.CONTROL_REPLY].header(Kind.CONTROL_REPLY), decision.granted, self.lease.summary(),
+                decision.reason, decision.token, list(decision.effectors),
             )
             query.reply(self.keys.control, reply.encode())
 
@@ -249,6 +261,7 @@ class RobotService:
             self.faults.append(f"reset: {self.retargeter.fault}")
         log.info("SEIKO initialized from %s (%s)", source, "ok" if ok else self.retargeter.fault)
         self.retargeter.freeze()
+        self.frozen = set(self.effector_names)
         self.state = "frozen"
 
     def run(self, stop: threading.Event) -> dict:
@@ -299,30 +312,15 @@ class RobotService:
         now = time.perf_counter()
         self.collect()
         self.poll_joint_state()
+        # The lease first: the commands below are checked against it as it is now, so that none
+        # from an effector's previous holder is applied after the freeze of its change.
+        self.update_lease(now)
         self.poll_contacts()
         self.poll_base_wrench()
         fresh = self.poll_effector_commands()
-        if fresh is not None:
-            self.command_ages.append(time.time() - fresh.header.stamp)
-        self.lease.expire_idle(now)
-        for change in self.lease.drain_changes():
-            self.events.append(change)
-            log.info("%s", change)
-        holder = self.lease.current()
-        stale = now - self.last_command_time > self.config.command_timeout
-        if holder is None or stale:
-            if not self.frozen:
-                self.retargeter.freeze()
-                self.frozen = True
-                reason = "no lease holder" if holder is None else f"no command from {holder} for {self.config.command_timeout:.2f} s"
-                self.events.append(f"targets frozen: {reason}")
-        elif fresh is not None:
-            if self.frozen:
-                self.events.append(f"commands from {holder} resumed")
-            self.frozen = False
-            self.apply_poses(fresh)
-        if not self.frozen and self.last_command is not None and now - self.last_command_time < self.config.velocity_timeout:
-            self.apply_rates(self.last_command)
+        for message in fresh:
+            self.command_ages.append(time.time() - message.header.stamp)
+        self.drive(now, fresh)
         self.poll_wrenches(now)
 
         published = self.retargeter.snapshot()  # the state of the last reference sent
@@ -347,7 +345,7 @@ class RobotService:
             self.publish_held()
             return
         self.worst.add(report)
-        self.state = "frozen" if self.frozen else "running"
+        self.state = "frozen" if len(self.frozen) == len(self.effector_names) else "running"
         reference = self.make_reference()
         self.last_feasible = reference
         self._reference_pub.put(reference.encode())
@@ -355,6 +353,48 @@ class RobotService:
         self.published += 1
         # Off the command-to-reference path: the next QP's kinematics and equilibrium terms.
         self.retargeter.prepare(dt)
+
+    def update_lease(self, now: float) -> None:
+        """End the grants of silent holders; hold the targets of the effectors that changed hands
+        (a new holder starts from where the effector is, never from its previous holder's target)."""
+        self.lease.expire_idle(now)
+        for change in self.lease.drain_changes():
+            self.events.append(change.text)
+            log.info("%s", change.text)
+            self.retargeter.freeze(change.effectors)
+            newly = [name for name in change.effectors if name not in self.frozen]
+            if newly:
+                self.events.append(f"targets frozen ({', '.join(newly)}): their lease changed hands")
+            self.frozen.update(change.effectors)
+
+    def drive(self, now: float, fresh: list[EffectorCommands]) -> None:
+        """Each holder's fresh poses for the effectors it holds; the targets of a holder silent
+        for ``command_timeout`` held; streamed rates applied for ``velocity_timeout``."""
+        for message in fresh:
+            sender = message.header.sender
+            held = self.lease.effectors_of(sender, message.header.lease)
+            resumed = [name for name in self.retargeter.effector_names if name in held and name in self.frozen]
+            if resumed:
+                self.events.append(f"commands from {sender} resumed ({', '.join(resumed)})")
+            self.frozen.difference_update(held)
+            self.apply_poses(message)
+        holding: dict[str, list[str]] = {}
+        for name, holder in self.lease.holders().items():
+            holding.setdefault(holder, []).append(name)
+        for sender in [s for s in self.drivers if s not in holding]:
+            del self.drivers[sender]  # its lease ended: its commands are void
+        for holder, names in holding.items():
+            _, heard = self.drivers.get(holder, (None, -np.inf))
+            newly = [name for name in names if name not in self.frozen]
+            if newly and now - heard > self.config.command_timeout:
+                self.retargeter.freeze(newly)
+                self.frozen.update(newly)
+                self.events.append(f"targets frozen ({', '.join(newly)}): no command from {holder} "
+                                   f"for {self.config.command_timeout:.2f} s")
+        for sender, (message, heard) in self.drivers.items():
+            if now - heard < self.config.velocity_timeout:
+                live = self.lease.effectors_of(sender, message.header.lease) - self.frozen
+                self.apply_rates(message, live)
 
     def fault(self, message: str) -> None:
         self.fault_count += 1
@@ -397,14 +437,20 @@ class RobotService:
 
     # --- commands ----------------------------------------------------------------------------------
 
-    def _accept(self, received: Received, key: str) -> bool:
-        """The checks the loop makes on a kept operator message: order and time."""
+    def _accept(self, received: Received, key: str) -> frozenset[str] | None:
+        """The checks the loop makes on a kept operator message — the lease as it is now (it may
+        have changed since the message arrived), order and time: the effectors its sender
+        holds, or None if it is refused."""
         header = received.header
+        held = self.lease.effectors_of(header.sender, header.lease)
+        if not held:
+            self.reject(f"{key} from {header.sender}: {self.lease.refusal(header.sender)}")
+            return None
         last = self.last_seq.get((header.sender, key), 0)
         if header.seq <= last:
             self.reject(f"{key} from {header.sender}: out of order (seq {header.seq} after {last})")
-            return False
-        return self._fresh(header, f"{key} from {header.sender}")
+            return None
+        return held if self._fresh(header, f"{key} from {header.sender}") else None
 
     def _fresh(self, header, what: str) -> bool:
         """A stamp neither stale nor in the future (when clocks are trusted: max_command_age > 0)."""
@@ -419,29 +465,40 @@ class RobotService:
             return False
         return True
 
-    def poll_effector_commands(self) -> EffectorCommands | None:
-        """The newest valid effector command of the lease holder since the last tick, if any."""
-        received = self.inbox.effector_command()
-        if received is None or not self._accept(received, "cmd/effectors"):
-            return None
-        try:
-            message = EffectorCommands.decode(received.payload)
-        except ProtocolError as error:
-            self.reject(f"invalid cmd/effectors: {error}")
-            return None
-        unknown = [c.name for c in message.commands if c.name not in self.effector_names]
-        if unknown:
-            self.reject(f"cmd/effectors: unknown effector {unknown[0][:64]!r}")
-            return None
-        self.last_seq[(message.header.sender, "cmd/effectors")] = message.header.seq
-        self.last_command = message
-        self.last_command_time = time.perf_counter()
-        self.aligner.observe(max(0.0, self._tick_start - received.arrival))
-        return message
+    def poll_effector_commands(self) -> list[EffectorCommands]:
+        """The newest valid effector command of each lease holder since the last tick, without
+        its entries for effectors the holder does not hold (each refused with its reason)."""
+        fresh = []
+        for received in self.inbox.effector_commands():
+            held = self._accept(received, "cmd/effectors")
+            if held is None:
+                continue
+            try:
+                message = EffectorCommands.decode(received.payload)
+            except ProtocolError as error:
+                self.reject(f"invalid cmd/effectors: {error}")
+                continue
+            unknown = [c.name for c in message.commands if c.name not in self.effector_names]
+            if unknown:
+                self.reject(f"cmd/effectors: unknown effector {unknown[0][:64]!r}")
+                continue
+            sender = message.header.sender
+            self.last_seq[(sender, "cmd/effectors")] = message.header.seq
+            foreign = [c for c in message.commands if c.name not in held]
+            for command in foreign:
+                self.reject(f"cmd/effectors from {sender}: {self.lease.not_held(command.name)}")
+            if foreign:
+                message.commands = [c for c in message.commands if c.name in held]
+            self.last_command = message
+            self.drivers[sender] = (message, time.perf_counter())
+            self.aligner.observe(max(0.0, self._tick_start - received.arrival))
+            fresh.append(message)
+        return fresh
 
     def poll_contacts(self) -> None:
         for received in self.inbox.contact_commands():
-            if not self._accept(received, "cmd/contacts"):
+            held = self._accept(received, "cmd/contacts")
+            if held is None:
                 continue
             header = received.header
             try:
@@ -453,6 +510,9 @@ class RobotService:
             if command.effector not in self.effector_names:
                 self.reject(f"cmd/contacts: unknown effector {command.effector[:64]!r}")
                 continue
+            if command.effector not in held:
+                self.reject(f"cmd/contacts from {header.sender}: {self.lease.not_held(command.effector)}")
+                continue
             action = command.action
             reason = self.retargeter.request_contact(command.effector, action)
             if reason:
@@ -461,9 +521,10 @@ class RobotService:
                 self.events.append(f"{action.value} {command.effector} requested by {header.sender}")
 
     def poll_base_wrench(self) -> None:
-        """The operator's known external base wrench (a payload, a tether): lease holder only."""
+        """The operators' known external base wrench (a payload, a tether): from any lease holder
+        (it describes the world, not an effector; the newest one counts)."""
         for received in self.inbox.base_wrenches():
-            if not self._accept(received, "cmd/base_wrench"):
+            if self._accept(received, "cmd/base_wrench") is None:
                 continue
             header = received.header
             try:
@@ -545,8 +606,11 @@ class RobotService:
             if reason:
                 self.reject(f"cmd/effectors: {reason}")
 
-    def apply_rates(self, message: EffectorCommands) -> None:
+    def apply_rates(self, message: EffectorCommands, names: frozenset[str]) -> None:
+        """The streamed velocities and force rates of ``message`` for the effectors ``names``."""
         for command in message.commands:
+            if command.name not in names:
+                continue
             reasons = []
             if np.any(command.linear_velocity) or np.any(command.angular_velocity):
                 reasons.append(self.retargeter.set_velocity_command(command.name, command.linear_velocity, command.angular_velocity))
@@ -561,6 +625,7 @@ class RobotService:
         retargeter = self.retargeter
         ratios = retargeter.constraint_ratios()
         top = sorted(ratios.items(), key=lambda item: -item[1])[:10]
+        holders = self.lease.holders()
         effectors = []
         for name in retargeter.effector_names:
             position, rotation = retargeter.effector_pose(name)
@@ -569,7 +634,7 @@ class RobotService:
                 EffectorStatus(
                     name, retargeter.phase(name),
                     effector.normal_force if effector.enabled else 0.0,
-                    position, pin.Quaternion(rotation).coeffs(),
+                    position, pin.Quaternion(rotation).coeffs(), holders.get(name, ""),
                 )
             )
         rejections = self.rejections.drain()
@@ -577,7 +642,7 @@ class RobotService:
         status = Status(
             self.sequencers[Kind.STATUS].header(Kind.STATUS),
             self.state,
-            self.lease.current() or "",
+            self.lease.summary(),
             self.loop.ticks,
             self.loop.overruns,
             self.loop.jitter_p99() * 1e6,
@@ -652,6 +717,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--init-timeout", type=float, default=1.0, help="s to wait for a joint state (default: 1)")
     parser.add_argument("--command-timeout", type=float, default=0.5, help="s of operator silence before targets freeze")
     parser.add_argument("--max-command-age", type=float, default=0.5, help="s; older commands are stale (0: off)")
+    parser.add_argument("--supervisor-key", metavar="FILE",
+                        help="the supervisor's key, created (mode 0600) if missing: whoever can read it may take "
+                             "every effector (seiko freeze); default: no supervisor")
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
     parser.add_argument("--plain-ik", action="store_true",
                         help="UNSAFE comparison baseline: drop every feasibility constraint and check")
@@ -673,6 +741,7 @@ def main(args: argparse.Namespace) -> int:
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
         solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
         align_to_commands=not args.no_phase_alignment, lockstep=args.lockstep, realtime_priority=args.priority,
+        supervisor_key=args.supervisor_key,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

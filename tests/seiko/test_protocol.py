@@ -66,9 +66,11 @@ MESSAGES = [
     JointState(header(Kind.JOINT_STATE), np.arange(28.0), np.zeros(28), np.ones(28), np.arange(7.0)),
     Wrench(header(Kind.WRENCH), WrenchFrame.WORLD, np.arange(6.0)),
     ControlRequest(header(Kind.CONTROL_REQUEST), ControlAction.ACQUIRE),
+    ControlRequest(header(Kind.CONTROL_REQUEST), ControlAction.ACQUIRE, ["left_hand", "left_foot"], True, "k3y"),
     ControlReply(header(Kind.CONTROL_REPLY), True, "alice", "granted"),
+    ControlReply(header(Kind.CONTROL_REPLY), True, "alice, bob", "granted", 12345, ["left_hand"]),
     Status(header(Kind.STATUS), "running", "alice", 1000, 2, 120.0, 400.0, 100.0, 1e-9, 0.8,
-           [EffectorStatus("left_foot", ContactPhase.ENABLED, 440.0, np.zeros(3), np.array([0, 0, 0, 1.0]))],
+           [EffectorStatus("left_foot", ContactPhase.ENABLED, 440.0, np.zeros(3), np.array([0, 0, 0, 1.0]), "alice")],
            [("tau_arm_left_2_joint", 1.0)], ["torque/arm_left_2_joint"], [], [("stale", 3)], ["lease granted"]),
 ]
 
@@ -154,6 +156,14 @@ def test_seq_starts_at_one_and_the_lease_token_travels_in_the_header():
     assert peek_header(ContactCommand(sequencer.header(Kind.CONTACT_COMMAND), "x", ContactAction.ENABLE).encode()).lease == 2**63 - 1
     reply = ControlReply.decode(ControlReply(header(Kind.CONTROL_REPLY), True, "alice", "granted", 12345).encode())
     assert reply.lease == 12345
+
+
+def test_a_control_request_names_each_effector_once():
+    twice = ControlRequest(header(Kind.CONTROL_REQUEST), ControlAction.ACQUIRE, ["left_hand", "left_hand"]).encode()
+    with pytest.raises(ProtocolError, match="appears twice"):
+        ControlRequest.decode(twice)
+    request = ControlRequest.decode(ControlRequest(header(Kind.CONTROL_REQUEST), ControlAction.RELEASE).encode())
+    assert request.effectors == [] and not request.supervisor and request.supervisor_key == ""
 
 
 DECODERS = [EffectorCommands, ContactCommand, Reference, JointState, Wrench, ControlRequest, ControlReply, Status]
