@@ -105,9 +105,10 @@ class Stack:
         self.processes.append(process)
         return process
 
-    def operator(self, scenario: Path, name: str) -> Process:
+    def operator(self, scenario: Path, name: str, *extra: str) -> Process:
         process = Process.seiko(
-            ["operator", "--input", f"scenario:{scenario}", "--name", name, "--exit-at-end", "--connect", self.endpoint],
+            ["operator", "--input", f"scenario:{scenario}", "--name", name, "--exit-at-end", "--connect", self.endpoint,
+             *extra],
             self.tmp / f"{name}.log",
         )
         self.processes.append(process)
@@ -119,8 +120,9 @@ class Stack:
         self.sessions.append(session)
         return session
 
-    def client(self, identity: str) -> OperatorClient:
-        return OperatorClient(self.session(), self.keys, identity)
+    def client(self, identity: str, effectors: Sequence[str] = (), supervisor_key: str | None = None) -> OperatorClient:
+        """An operator client on its own session (``effectors``: the lease it asks for; empty: all)."""
+        return OperatorClient(self.session(), self.keys, identity, effectors, supervisor_key)
 
     def wait_ready(self, client: OperatorClient, timeout: float = 30.0) -> Status:
         """Until the robot answers ``info`` and publishes status."""
