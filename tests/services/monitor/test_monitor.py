@@ -118,6 +118,7 @@ def test_the_monitor_records_a_live_robot(stack):
     # Robot state, lease and liveliness in the lanes and the log.
     assert ["running"] in recording.column("/states/robot", "StateChange:state")
     assert ["alice"] in recording.column("/states/lease", "StateChange:state")
+    assert ["alice"] in recording.column("/states/leases/left_hand", "StateChange:state")  # per effector
     texts = [t[0] for t in recording.column("/log", "TextLog:text")]
     assert any(text == "monitor/dash up" for text in texts), texts
     assert any("operator/alice up" in text for text in texts), texts

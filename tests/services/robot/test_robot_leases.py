@@ -25,6 +25,7 @@ from seiko.services.operator.client import OperatorClient
 
 pytestmark = pytest.mark.integration
 TALOS = load_preset("talos")
+READY = 120.0  # s for a robot service to come up on a machine busy with other suites
 
 
 def command(name: str, position, orientation) -> EffectorCommand:
@@ -127,8 +128,8 @@ def acquire(streamer: Streamer, client: OperatorClient) -> None:
 
 def two_operators(stack: Stack, streamer: Streamer) -> tuple[OperatorClient, OperatorClient, Status]:
     alice, bob = stack.client("alice", ["left_hand"]), stack.client("bob", ["right_hand"])
-    stack.wait_ready(alice)
-    status = stack.wait_ready(bob)
+    stack.wait_ready(alice, READY)
+    status = stack.wait_ready(bob, READY)
     acquire(streamer, alice)
     acquire(streamer, bob)
     assert alice.effectors == ["left_hand"] and bob.effectors == ["right_hand"] and alice.sequencer.lease != bob.sequencer.lease
@@ -177,7 +178,7 @@ def test_when_one_operator_dies_only_its_hand_freezes(stack, tmp_path):
     his hand stops where it was going through; alice's keeps following her."""
     stack.robot()
     alice = stack.client("alice", ["left_hand"])
-    status = stack.wait_ready(alice)
+    status = stack.wait_ready(alice, READY)
     right = status.effector("right_hand").position
     there, back = right + [0.08, 0.0, 0.08], right + [0.0, -0.04, 0.0]
     events = "".join(
