@@ -118,7 +118,7 @@ class OperatorClient:
     def request_control(self, action: ControlAction, timeout: float = 2.0) -> ControlReply | None:
         """An acquire of this client's effectors (a supervisor's with its key), or a release of
         all it holds."""
-        acquire = action is ControlAction.ACQUIRE
+        acquire = ControlAction(action) is ControlAction.ACQUIRE
         supervise = acquire and self.supervisor_key is not None
         request = ControlRequest(
             self.sequencer.header(Kind.CONTROL_REQUEST), action, self.wanted if acquire else [], supervise,

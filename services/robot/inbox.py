@@ -3,7 +3,8 @@
 Each arriving message (the robot service drains them from Zenoh's ring buffers while it waits
 for its tick) gets only what is cheap, before any message body is decoded: read the header,
 check its kind, and for operator keys (``cmd/*``) check the lease — sender *and* token of a
-holder (``seiko.services.robot.lease``) — and a per-key rate limit. A stranger's flood then costs
+holder (``seiko.services.robot.lease``) — and a rate limit per key and holder (so that one
+operator's flood never throttles another's commands). A stranger's flood then costs
 a header read per message and never displaces a lease holder's commands. Which effectors a holder
 may command is the loop's check, against the lease as it is when the command is applied. What is
 kept waits for the control loop, bounded:
@@ -30,6 +31,8 @@ from seiko.protocol import SCHEMA_VERSION, Header, Kind, ProtocolError, peek_hea
 from seiko.services.robot.lease import Lease
 from seiko.services.robot.rejections import Rejections
 
+BUCKETS_KEPT = 64  # rate-limit buckets before those of senders no longer holding a lease are dropped
+
 
 # Offsets in a header (seiko.protocol): version u8, kind u8, seq u64, stamp f64, lease u64, sender.
 _LEASE, _SENDER = 18, 26
@@ -52,8 +55,9 @@ class TokenBucket:
         self.tokens, self.last = burst, time.perf_counter()
 
     def take(self, now: float) -> bool:
-        self.tokens = min(self.burst, self.tokens + (now - self.last) * self.rate)
-        self.last = now
+        # An arrival stamped before the bucket existed (made for a new holder) adds nothing.
+        self.tokens = min(self.burst, self.tokens + max(0.0, now - self.last) * self.rate)
+        self.last = max(self.last, now)
         if self.tokens < 1.0:
             return False
         self.tokens -= 1.0
@@ -74,7 +78,8 @@ class Inbox:
         self._joint_state: Received | None = None
         self.joint_state_arrived = threading.Event()  # the lock-step tick
         self.queue = queue
-        self._buckets = {key: TokenBucket(command_rate, command_rate / 10.0) for key in ("cmd/effectors", "cmd/contacts", "cmd/base_wrench")}
+        self.command_rate = command_rate
+        self._buckets: dict[tuple[str, str], TokenBucket] = {}  # by (key, holder)
         self._refused: Counter[tuple[str, bytes]] = Counter()  # the flood path, worded at flush
 
     # --- sorting what arrives ------------------------------------------------------------------------
@@ -112,11 +117,22 @@ class Inbox:
             self.rejections.add(f"{key} from {header.sender or '?'}: {refused}")
             return None
         with self._lock:
-            allowed = self._buckets[key].take(received.arrival)
+            allowed = self._bucket(key, header.sender).take(received.arrival)
         if not allowed:
-            self.rejections.add(f"{key} from {header.sender}: rate limit ({self._buckets[key].rate:.0f}/s)")
+            self.rejections.add(f"{key} from {header.sender}: rate limit ({self.command_rate:.0f}/s)")
             return None
         return received
+
+    def _bucket(self, key: str, sender: str) -> TokenBucket:
+        """The rate limit of ``sender`` (a holder) on ``key``; under the lock."""
+        bucket = self._buckets.get((key, sender))
+        if bucket is None:
+            if len(self._buckets) >= BUCKETS_KEPT:
+                # Holders come and go (a client may cycle names): keep the current ones' only.
+                holders = set(self.lease.holders().values())
+                self._buckets = {k: b for k, b in self._buckets.items() if k[1] in holders}
+            bucket = self._buckets[(key, sender)] = TokenBucket(self.command_rate, self.command_rate / 10.0)
+        return bucket
 
     def on_effector_commands(self, sample: zenoh.Sample) -> None:
         received = self._operator(sample, "cmd/effectors", Kind.EFFECTOR_COMMANDS)
