@@ -31,14 +31,18 @@ def hold(client: OperatorClient, stop: threading.Event) -> int:
         log.error("the freeze was refused (see the reason above)")
         return 1
     log.warning("FROZEN: %s holds every effector of %s; Ctrl-C releases them", client.identity, client.keys.prefix)
-    client.wait_for_status(2.0)
+    confirmed = False  # by a status: the newest one may still predate the grant
     while not stop.wait(PERIOD):
         client.send_effectors([])
         for event in client.drain_events():
             log.info("robot: %s", event)
         status = client.latest_status()
-        if status is not None and not client.holds_its_lease(status):
-            log.error("the freeze ended: %s holds no longer every effector (held by %s)", client.identity,
+        if status is None:
+            continue
+        if client.holds_its_lease(status):
+            confirmed = True
+        elif confirmed:
+            log.error("the freeze ended: %s no longer holds every effector (held by %s)", client.identity,
                       status.lease_holder or "nobody")
             return 1
     client.release()
