@@ -111,6 +111,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--input", default="keyboard", help=f"{INPUTS} (default: keyboard)")
     parser.add_argument("--rate", type=float, default=100.0, help="command rate, Hz (default: 100)")
     parser.add_argument("--name", default=None, help="operator identity (default: operator-<pid>)")
+    parser.add_argument("--effectors", default="", metavar="NAMES",
+                        help="comma-separated effectors to acquire and drive, e.g. left_hand (default: all); "
+                             "commands for the others are rejected")
     parser.add_argument("--exit-at-end", action="store_true", help="stop when a scenario ends (a replay always does)")
     parser.add_argument("--clock", choices=["robot", "wall"], default=None,
                         help="a scenario's or a replay's time: robot (the robot's ticks: a slow robot slows the "
@@ -131,7 +134,8 @@ def main(args: argparse.Namespace) -> int:
         signal.signal(signum, lambda *_: stop.set())
     config = zsession.config_from_arguments(args)
     session = zsession.open_config(config)
-    client = OperatorClient(session, Keys(args.robot_id), identity, json.loads(config.get_json("connect/endpoints")))
+    client = OperatorClient(session, Keys(args.robot_id), identity, [n for n in args.effectors.split(",") if n],
+                            endpoints=json.loads(config.get_json("connect/endpoints")))
     recorder = None
     try:
         status = start(client)
