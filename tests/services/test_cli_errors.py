@@ -95,7 +95,8 @@ def test_a_malformed_scenario_says_where(tmp_path, nowhere):
 
 
 def test_an_unknown_operator_input_lists_the_inputs(nowhere):
-    assert_one_line(seiko("operator", "--input", "joystick", "--connect", nowhere), "operator", "scenario:FILE, keyboard or gamepad")
+    line = assert_one_line(seiko("operator", "--input", "joystick", "--connect", nowhere), "operator", "unknown input 'joystick'")
+    assert all(name in line for name in ("scenario:FILE", "keyboard", "gamepad"))
 
 
 def test_a_missing_joint_map_is_named(tmp_path, nowhere):
