@@ -23,6 +23,7 @@ gamepad, replay) keeps its lease, polled once per period by the operator loop (`
 from __future__ import annotations
 
 import logging
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -62,9 +63,10 @@ def loss_cause(status: Status, identity: str, restarted: bool) -> tuple[LossCaus
         return LossCause.ROBOT_RESTARTED, RESTARTED
     # The robot words its lease changes in ``events`` (seiko.services.robot.lease): "lease: X
     # lost E (no command for 2.0 s)", "... (liveliness token gone)", "... (preempted by
-    # supervisor S)", "lease: X released E".
+    # supervisor S)", "lease: X released E". X whole: not alice in alice-2.
+    named = re.compile(rf"(?<![\w-]){re.escape(identity)}(?![\w-])")
     for event in status.events:
-        if identity not in event:
+        if not named.search(event):
             continue
         if "no command for" in event:
             return LossCause.IDLE_TIMEOUT, event
@@ -92,7 +94,6 @@ class LeaseKeeper:
         self.statuses = client.follow_status()
         self.loss: LeaseLoss | None = None  # the last loss (kept after a recovery, for the screen)
         self.recoveries = 0
-        self.holder = ""  # who the robot last said holds the lease
         self._ticks = -1
         self._status_seq = 0
         self._last_status = clock()
@@ -119,7 +120,6 @@ class LeaseKeeper:
         restarted = status.ticks < self._ticks or status.header.seq < self._status_seq
         self._ticks, self._status_seq = status.ticks, status.header.seq
         self._last_status = now
-        self.holder = status.lease_holder
         if not self.holding:
             return
         if not restarted and (self.client.holds_its_lease(status) or status.header.stamp <= self.client.lease_stamp):

@@ -27,6 +27,7 @@ import signal
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from seiko.protocol import Keys, Status
 from seiko.recording import Recording, RecordingError, load_recording
@@ -40,6 +41,9 @@ from seiko.services.operator.recorder import SessionRecorder
 from seiko.services.operator.replay_input import ReplayInput
 from seiko.services.operator.scenario_input import RobotClock, ScenarioInput
 
+if TYPE_CHECKING:
+    from seiko.services.operator.gamepad import PygameController
+
 log = logging.getLogger("seiko.operator")
 
 INPUTS = "scenario:FILE | keyboard | gamepad | replay:FILE.jsonl"
@@ -52,7 +56,7 @@ class InputChoice:
     kind: str  # scenario | keyboard | gamepad | replay
     scenario: Scenario | None = None
     recording: Recording | None = None
-    controller: object | None = None  # the gamepad's PygameController
+    controller: PygameController | None = None  # the gamepad's
 
 
 def choose_input(spec: str) -> InputChoice:
@@ -60,8 +64,11 @@ def choose_input(spec: str) -> InputChoice:
     if spec.startswith("scenario:"):
         return InputChoice("scenario", scenario=usage.load_scenario(spec.split(":", 1)[1]))
     if spec.startswith("replay:"):
+        path = spec.split(":", 1)[1]
         try:
-            return InputChoice("replay", recording=load_recording(spec.split(":", 1)[1]))
+            return InputChoice("replay", recording=load_recording(path))
+        except FileNotFoundError:
+            raise ValueError(f"no session file {path!r}") from None
         except (RecordingError, OSError) as error:
             raise usage.UsageError(str(error)) from None
     if spec == "keyboard":
@@ -101,6 +108,10 @@ def _source(choice: InputChoice, args: argparse.Namespace, client: OperatorClien
     if choice.kind == "scenario":
         return ScenarioInput(choice.scenario, exit_at_end=args.exit_at_end)
     if choice.kind == "replay":
+        recorded = choice.recording.header.preset
+        info = client.info()
+        if info is not None and info["preset"] != recorded:
+            log.warning("replaying a session recorded on %s to a robot running %s", recorded, info["preset"])
         return ReplayInput(choice.recording)
     from seiko.services.operator.gamepad import gamepad_input
 
