@@ -84,10 +84,10 @@ def test_a_second_operator_is_refused_the_lease_and_its_commands_rejected(stack)
     stack.robot()
     alice, bob = stack.client("alice"), stack.client("bob")
     stack.wait_ready(alice)
+    status = stack.wait_ready(bob)  # bob's session too has found the robot's queryables
     assert alice.acquire(timeout=5.0)
     reply = bob.request_control(0)
     assert reply is not None and not reply.granted and "alice" in reply.reason
-    status = bob.wait_for_status(2.0)
     bob.send_effectors([hand_command(status.effector("left_hand").position, status.effector("left_hand").orientation)])
     assert any("from bob: not the lease holder (alice)" in r for r in rejections(bob, 0.5))
     alice.release()
