@@ -2,7 +2,10 @@
 
 An adapter runs a fixed-rate loop around a *backend* (a simulated robot or hardware drivers):
 
-1. take the newest ``reference`` (arrival timed in the subscriber callback, for latency);
+1. take the newest ``reference`` (arrival timed in the subscriber callback, for latency); one
+   older than the reference already applied (a lower ``seq`` *and* an earlier ``stamp``: a
+   message the network delivered late) is dropped, so the joints never go back in time — a
+   restarted robot service starts its ``seq`` again but stamps later, and is followed;
 2. watchdog: without a fresh reference for ``watchdog_timeout`` the backend goes safe
    (``hold``: a simulator keeps its last command, hardware goes to damping);
 3. otherwise command ``joint_positions_ahead`` (and the reference torques as feed-forward),
@@ -34,11 +37,14 @@ import numpy as np
 import zenoh
 
 from seiko.protocol import JointState, Keys, Kind, ProtocolError, Reference, Sequencer, Wrench, WrenchFrame
-from seiko.rate_loop import RateLoop, percentiles
+from seiko.rate_loop import RateLoop, percentiles, realtime_priority
 
 log = logging.getLogger("seiko.adapter")
 
 PUSH_TIMEOUT = 0.1  # s: a push stops this long after its last message
+# s: at most one "holding" line per this, however often the watchdog trips (a loaded machine
+# can stall the references for a watchdog period every few seconds: the log must not flap).
+HOLD_LOG_INTERVAL = 5.0
 
 
 @dataclass
@@ -77,6 +83,10 @@ class AdapterConfig:
     lockstep: bool = False
     lockstep_resend: float = 0.05
     lockstep_timeout: float = 2.0
+    # SCHED_FIFO priority of the loop's thread (0: normal scheduling), below the robot service's
+    # (50): a simulated robot starved by the machine's other work would fall for the scheduler,
+    # and drives left without fresh commands go to damping.
+    realtime_priority: int = 40
 
 
 class AdapterNode:
@@ -104,8 +114,14 @@ class AdapterNode:
         self._last_command_seq = 0
         self.received = 0
         self.malformed = 0
+        self.out_of_order = 0
+        self._applied: tuple[int, float] = (0, -np.inf)  # (seq, stamp) of the newest reference taken
         self.watchdog_trips = 0
         self.holding = True
+        self._hold_start = 0.0
+        self._hold_logged_at = -np.inf  # when a hold was last logged
+        self._hold_logged = False  # the current hold was logged, so its end is too
+        self._unlogged_holds = 0  # holds since then, within HOLD_LOG_INTERVAL: counted, not logged
         self._commanded: np.ndarray | None = None
         self._last_reference_time = -np.inf
         self._subscriber = session.declare_subscriber(keys.reference, self._on_reference)
@@ -145,6 +161,12 @@ class AdapterNode:
             self.malformed += 1
             log.warning("reference for %d joints, this adapter drives %d", reference.tau.shape[0], self.lower.shape[0])
             return None
+        seq, stamp = reference.header.seq, reference.header.stamp
+        if seq < self._applied[0] and stamp < self._applied[1]:
+            self.out_of_order += 1
+            log.warning("reference %d dropped: older than reference %d, already applied", seq, self._applied[0])
+            return None
+        self._applied = (seq, stamp)
         self.received += 1
         if reference.command_seq and reference.command_seq != self._last_command_seq:
             self._last_command_seq = reference.command_seq
@@ -163,12 +185,12 @@ class AdapterNode:
             self._commanded = target
             self.backend.command(target, reference.tau, reference)
             if self.holding:
-                log.info("references flowing: tracking")
+                self._log_tracking()
             self.holding = False
         elif not fresh and not self.holding:
             self.watchdog_trips += 1
             self.holding = True
-            log.warning("no reference for %.0f ms: holding", self.config.watchdog_timeout * 1e3)
+            self._log_hold()
             self.backend.hold()
         self._apply_pushes(dt)
         measurement = self.backend.step(dt)
@@ -185,6 +207,26 @@ class AdapterNode:
                 publisher = self._wrench_pubs[name] = self._declare(self.keys.wrench(name))
             publisher.put(Wrench(self.sequencer.header(Kind.WRENCH), WrenchFrame.WORLD, wrench).encode())
         return measurement
+
+    def _log_hold(self) -> None:
+        """A watchdog hold: logged unless one was within HOLD_LOG_INTERVAL (then counted, and
+        the count told with the next hold that is logged)."""
+        now = self._hold_start = time.perf_counter()
+        self._hold_logged = now - self._hold_logged_at >= HOLD_LOG_INTERVAL
+        if not self._hold_logged:
+            self._unlogged_holds += 1
+            return
+        n = self._unlogged_holds
+        more = f" ({n} more hold{'s' if n > 1 else ''} since the last such line)" if n else ""
+        log.warning("no reference for %.0f ms: holding%s", self.config.watchdog_timeout * 1e3, more)
+        self._hold_logged_at, self._unlogged_holds = now, 0
+
+    def _log_tracking(self) -> None:
+        """References flowing: the first time, and at the end of a hold that was logged."""
+        if self.received == 1:
+            log.info("references flowing: tracking")
+        elif self._hold_logged:
+            log.info("references back after %.0f ms of holding: tracking", (time.perf_counter() - self._hold_start) * 1e3)
 
     def _apply_pushes(self, dt: float) -> None:
         """Fresh pushes act for this tick only, so a stream of them is one continuous push."""
@@ -212,9 +254,12 @@ class AdapterNode:
                     del self._pushes[name]
 
     def run(self, stop: threading.Event) -> dict:
+        if self.config.realtime_priority and not self.config.lockstep:
+            realtime_priority(self.config.realtime_priority, "adapter loop")
         loop = RateLoop(self.config.rate)
         dt = 1.0 / self.config.rate
         waited = 0
+        log.info("waiting for references on %s (from seiko robot)", self.keys.reference)
         while not stop.is_set():
             if self.config.lockstep:
                 # Each tick publishes the state the robot answers; step when the answer is here.
@@ -234,6 +279,7 @@ class AdapterNode:
             "overruns": loop.overruns,
             "references": self.received,
             "malformed": self.malformed,
+            "out_of_order": self.out_of_order,
             "watchdog_trips": self.watchdog_trips,
             "commands_seen": len(self.latencies),
             "latency_ms": [latency50 * 1e3, latency99 * 1e3],

@@ -12,10 +12,10 @@ import threading
 import time
 
 from seiko.adapters.adapter import AdapterConfig, AdapterNode
-from seiko.preset import load_preset
 from seiko.protocol import Keys
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services import usage
 from seiko.services.adapter import can_adapter
 
 log = logging.getLogger("seiko.adapter")
@@ -32,7 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default="talos", help="robot preset (default: talos)")
     parser.add_argument("--backend", default="kinematic", choices=["kinematic", "mujoco"],
-                        help="simulation backend: kinematic (ideal tracking) or mujoco (physics)")
+                        help="simulation backend: kinematic (ideal tracking, the default) or mujoco (physics, "
+                             "what the demo stack runs)")
     parser.add_argument("--scenario", metavar="FILE", help="mujoco: add this scenario's props (walls, tables)")
     parser.add_argument("--stop-on-fall", type=float, metavar="S",
                         help="mujoco: exit S seconds (simulated) after the robot falls")
@@ -41,6 +42,9 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="step the simulation once per reference, with the robot service in lock-step "
                              "(seiko robot --lockstep), instead of in real time")
+    parser.add_argument("--priority", type=int, default=AdapterConfig.realtime_priority, metavar="P",
+                        help="SCHED_FIFO priority of the loop, 1..99, where permitted (0: normal scheduling; "
+                             f"default: {AdapterConfig.realtime_priority}, below the robot service's)")
     parser.add_argument("--name", default="sim", help="adapter identity (default: sim)")
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
     zsession.add_arguments(parser, robot_side=False)
@@ -49,22 +53,22 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     if args.kind == "can":
         return can_adapter.run_can(args)
-    preset = load_preset(args.preset)
-    robot = preset.robot()
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    preset = usage.load_preset(args.preset)
+    robot = usage.build_robot(preset)
+    # Checked whatever the backend: a misspelt file is a mistake even where props do not apply.
+    props = usage.load_scenario(args.scenario).props if args.scenario else ()
     if args.backend == "mujoco":
         from seiko.adapters.sim.mujoco_backend import standing_backend
-        from seiko.scenario import load_scenario
 
-        props = load_scenario(args.scenario).props if args.scenario else ()
         backend = standing_backend(preset, props, clock=None if args.lockstep else time.perf_counter)
     else:
         from seiko.adapters.sim.kinematic import KinematicBackend
 
         backend = KinematicBackend(robot.q_default[robot.nq_base :])
     model = robot.model
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
     if args.backend == "mujoco" and args.stop_on_fall is not None:
         threading.Thread(target=_stop_after_fall, args=(backend, args.stop_on_fall, stop), daemon=True).start()
     session = zsession.open_session(args)
@@ -75,7 +79,8 @@ def main(args: argparse.Namespace) -> int:
         model.lowerPositionLimit[robot.nq_base :],
         model.upperPositionLimit[robot.nq_base :],
         model.velocityLimit[robot.nv_base :],
-        AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name, lockstep=args.lockstep),
+        AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name, lockstep=args.lockstep,
+                      realtime_priority=args.priority),
     )
     try:
         summary = node.run(stop)

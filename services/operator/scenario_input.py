@@ -1,7 +1,8 @@
 """``seiko operator --input scenario:FILE``: a scenario played in real time, on the robot's clock.
 
-``ScenarioInput`` turns a scenario's events into commands as their times come; ``RobotClock``
-is the robot's own time, which a scenario is played on by default.
+``ScenarioInput`` turns a scenario's events into commands as their times come (the operator
+loop's ``InputSource``); ``RobotClock`` is the robot's own time, which a scenario is played on
+by default.
 """
 
 from __future__ import annotations
@@ -33,8 +34,11 @@ class ScenarioInput:
     every period for its duration: it is the simulation that measures it and feeds it back.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    name = "scenario"
+
+    def __init__(self, scenario: Scenario, exit_at_end: bool = True) -> None:
         self.scenario = scenario
+        self.exit_at_end = exit_at_end
         self.pending = list(scenario.events)
         self.targets: dict[str, _Target] = {}
         self.pushes: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (wrench, end time)
@@ -93,7 +97,8 @@ class ScenarioInput:
         log.info("t=%.2f s: %s target %s", elapsed, event.effector, np.round(position, 3).tolist())
 
     def finished(self, elapsed: float) -> bool:
-        return elapsed >= self.scenario.duration
+        """At the scenario's end, when it is to end the loop (``exit_at_end``)."""
+        return self.exit_at_end and elapsed >= self.scenario.duration
 
 
 class RobotClock:
@@ -104,12 +109,12 @@ class RobotClock:
 
     def __init__(self, client: OperatorClient, rate_hz: float) -> None:
         self.client, self.rate = client, rate_hz
-        self._origin: int | None = None
+        self.origin: int | None = None  # the robot's ticks at time 0 (its first status read)
 
     def __call__(self) -> float:
         status = self.client.latest_status()
         if status is None:
             return 0.0
-        if self._origin is None or status.ticks < self._origin:  # first status, or a restarted robot
-            self._origin = status.ticks
-        return (status.ticks - self._origin) / self.rate
+        if self.origin is None or status.ticks < self.origin:  # first status, or a restarted robot
+            self.origin = status.ticks
+        return (status.ticks - self.origin) / self.rate

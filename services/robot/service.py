@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
 import signal
 import threading
 import time
@@ -34,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 import zenoh
 
+from seiko.contact import ContactPhase
 from seiko.feasibility import FeasibilityChecker, WorstMargins
 from seiko.preset import Preset, load_preset
 from seiko.protocol import (
@@ -56,13 +56,16 @@ from seiko.protocol import (
     WrenchFrame,
     encode_info,
 )
-from seiko.rate_loop import PhaseAligner, RateLoop, percentiles
+from seiko.rate_loop import PhaseAligner, RateLoop, percentiles, realtime_priority
 from seiko.retargeter import Retargeter
+from seiko.robot import Robot
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services import usage
 from seiko.services.robot.inbox import Inbox, Received
 from seiko.services.robot.lease import Lease
 from seiko.services.robot.rejections import Rejections
+from seiko.services.robot.watchers import ContactPhases, JointStateWatch, OverrunBursts
 from seiko.services.supervisor_key import load_or_create
 
 log = logging.getLogger("seiko.robot")
@@ -92,6 +95,7 @@ class RobotConfig:
     align_to_commands: bool = True  # lock the tick phase to the operator's command stream
     admittance: bool = True  # measured wrenches on free effectors move them (seiko.admittance)
     wrench_timeout: float = 0.1  # s after which a measured wrench no longer acts
+    joint_state_timeout: float = 0.5  # s without a joint state: the adapter is reported lost (in the log)
     # Lock-step with a simulator: one tick per measured joint state instead of the clock, so
     # that SEIKO and the simulated robot advance together whatever the machine's load.
     lockstep: bool = False
@@ -102,12 +106,14 @@ class RobotConfig:
 
 
 class RobotService:
-    def __init__(self, config: RobotConfig, session: zenoh.Session, preset: Preset | None = None) -> None:
+    def __init__(
+        self, config: RobotConfig, session: zenoh.Session, preset: Preset | None = None, robot: Robot | None = None,
+    ) -> None:
         self.config = config
         self.session = session
         self.preset = preset or load_preset(config.preset)
         self.keys = Keys(config.robot_id)
-        self.retargeter = Retargeter(self.preset, solver=config.solver, dt_ahead=config.dt_ahead)
+        self.retargeter = Retargeter(self.preset, robot, solver=config.solver, dt_ahead=config.dt_ahead)
         self.robot = self.retargeter.robot
         if config.plain_ik:
             log.warning("PLAIN IK MODE: no balance, torque or contact constraints and no feasibility check. "
@@ -143,6 +149,10 @@ class RobotService:
         self.infeasible = 0
         self.loop = RateLoop(config.rate)
         self.aligner = PhaseAligner(1.0 / config.rate)
+        # Change-only log lines: a loop at 500 Hz must not log per tick.
+        self.watch_phases = ContactPhases()
+        self.watch_joint_states = JointStateWatch(config.joint_state_timeout)
+        self.watch_overruns = OverrunBursts(1.0 / config.rate)
 
         s, k, inbox = session, self.keys, self.inbox
         # Operator keys arrive in Zenoh-side ring buffers (no Python per message on arrival) that
@@ -246,10 +256,11 @@ class RobotService:
 
     # --- the loop ----------------------------------------------------------------------------------
 
-    def initialize(self) -> None:
-        """Start SEIKO from the first valid measured joint state, or the default posture."""
+    def initialize(self, stop: threading.Event | None = None) -> None:
+        """Start SEIKO from the first valid measured joint state, or the default posture (at
+        once when ``stop`` is set: a Ctrl-C while waiting)."""
         deadline = time.perf_counter() + self.config.init_timeout
-        while time.perf_counter() < deadline and self.joint_state is None:
+        while time.perf_counter() < deadline and self.joint_state is None and not (stop and stop.is_set()):
             if self.inbox.joint_state_arrived.wait(0.005):
                 self.inbox.joint_state_arrived.clear()
                 self.poll_joint_state()
@@ -260,14 +271,15 @@ class RobotService:
         if not ok:
             self.faults.append(f"reset: {self.retargeter.fault}")
         log.info("SEIKO initialized from %s (%s)", source, "ok" if ok else self.retargeter.fault)
+        self.watch_phases.update(self.phases())  # where the contacts start: not a change to log
         self.retargeter.freeze()
         self.frozen = set(self.effector_names)
         self.state = "frozen"
 
     def run(self, stop: threading.Event) -> dict:
-        self.initialize()
+        self.initialize(stop)
         if self.config.realtime_priority:
-            self.events.append(realtime_priority(self.config.realtime_priority))
+            self.events.append(realtime_priority(self.config.realtime_priority, "control loop"))
         if self.config.lockstep:
             self.inbox.joint_state_arrived.set()  # answer the state SEIKO started from: the simulator waits for it
         dt = 1.0 / self.config.rate
@@ -275,6 +287,7 @@ class RobotService:
         self.loop = RateLoop(self.config.rate)
         log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
         while not stop.is_set():
+            self.log_loop_changes(time.perf_counter())
             if self.config.lockstep:
                 # The simulator's next state is the tick (it waits for this reference to step).
                 if not self._wait_for_state(0.1):
@@ -296,6 +309,17 @@ class RobotService:
                 except Exception:  # noqa: BLE001
                     log.exception("status publication failed")
         return self.summary()
+
+    def phases(self) -> dict[str, ContactPhase]:
+        """Every effector's contact phase now."""
+        return {name: self.retargeter.phase(name) for name in self.retargeter.effector_names}
+
+    def log_loop_changes(self, now: float) -> None:
+        """Overrun bursts and the adapter's joint states stopping, as they happen (not per tick)."""
+        period = self.loop.periods[-1] if self.loop.periods else 0.0
+        for line in (self.watch_overruns.update(now, self.loop.overruns, period), self.watch_joint_states.check(now)):
+            if line:
+                log.warning("%s", line)
 
     def _wait_for_state(self, timeout: float) -> bool:
         """Lock-step: until the simulator's next state arrives (False after ``timeout`` s),
@@ -329,6 +353,8 @@ class RobotService:
         self.step_times.append(time.perf_counter() - start)
         self.solve_times.append(result.timings.solve)
         self.events.extend(result.events)
+        for line in self.watch_phases.update(self.phases()):
+            log.info("%s", line)
         if not result.ok:
             self.fault(result.fault or "step failed")
             self.publish_held()
@@ -570,6 +596,8 @@ class RobotService:
             self.reject("joints/state: velocities beyond 10x the URDF limits")
             return
         self.joint_state = state
+        if line := self.watch_joint_states.arrived(time.perf_counter(), state.header.sender):
+            log.info("%s", line)
 
     def poll_wrenches(self, now: float) -> None:
         """Measured external wrenches (sensors, simulation) feed the admittance of free effectors."""
@@ -699,17 +727,6 @@ class RobotService:
                 pass
 
 
-def realtime_priority(priority: int) -> str:
-    """Run the calling thread under SCHED_FIFO at ``priority``; says what happened."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (PermissionError, OSError, AttributeError) as error:
-        log.info("control loop at normal priority (SCHED_FIFO %d refused: %s)", priority, error)
-        return f"control loop at normal priority (real-time priority refused: {error})"
-    log.info("control loop thread at SCHED_FIFO priority %d", priority)
-    return f"control loop at real-time priority {priority} (SCHED_FIFO)"
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", default="talos", help="robot preset name or TOML path (default: talos)")
     parser.add_argument("--rate", type=float, default=500.0, help="control rate, Hz (default: 500)")
@@ -746,8 +763,11 @@ def main(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    # The user's mistakes (a misspelt preset, a broken model, a busy port) before anything runs.
+    preset = usage.load_preset(args.preset)
+    robot = usage.build_robot(preset)
     session = zsession.open_session(args)
-    service = RobotService(config, session)
+    service = RobotService(config, session, preset, robot)
     try:
         summary = service.run(stop)
     finally:
