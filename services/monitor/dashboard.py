@@ -142,8 +142,9 @@ class Rows:
 
 
 def blueprint(live: bool) -> rrb.Blueprint:
-    """The layout on first open: the 3D scene with state lanes and the event log on the left,
-    the time series stacked on the right. Live, plots show the last ``LIVE_WINDOW`` seconds."""
+    """The layout on first open, on the ``time`` timeline: the 3D scene with state lanes and the
+    event log on the left, the time series stacked on the right. Live, the viewer follows the
+    newest data and plots show the last ``LIVE_WINDOW`` seconds."""
     window = (
         rrb.VisibleTimeRange(
             TIMELINE,
@@ -184,7 +185,9 @@ def blueprint(live: bool) -> rrb.Blueprint:
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed"),
+        # Open on the robot's clock, the timeline everything is logged on (the viewer's default
+        # would be ``log_time``, on which the batched plots look empty), following it live.
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following" if live else None),
     )
 
 

@@ -3,11 +3,16 @@
 It asks the robot's ``info`` for its preset, subscribes to every topic of the robot (reference,
 status, joints/state, cmd/effectors, cmd/contacts, wrench/*, the liveliness tokens) and draws
 them with ``seiko.services.monitor.dashboard``: the 3D scene of the newest reference at ``--scene-rate`` (30 Hz),
-the measured ghost at ``--ghost-rate`` (10 Hz), every reference's scalars at the robot's rate, sent
-in batches at ``--plot-rate`` (5 Hz: one call per entity and batch). Receive queues are bounded
-and drop their oldest samples, so a monitor that falls behind shows fresh data late instead of
-a growing backlog, and never slows the robot down. Rerun's own batcher adds up to 200 ms before
-data reaches a sink.
+the measured ghost at ``--ghost-rate`` (10 Hz), the references' scalars decimated to
+``--plot-sample-rate`` (100 Hz, on the robot's clock), everything sent in batches at ``--plot-rate``
+(10 Hz: one call per entity and batch, then Rerun's batcher is flushed at once).
+
+Newest wins: receive queues are bounded and drop their oldest samples, and a reference that
+waited more than MAX_BACKLOG in the monitor is counted (``references_stale``) but not plotted. So
+what the monitor sends is at most MAX_BACKLOG + 1 / plot_rate + one step old, however slow the
+machine, and it never slows the robot down. ``scene_lag_ms`` and ``plot_lag_ms`` measure that
+age against the robot's stamps at the moment Rerun's batcher is flushed (not when rows were
+queued in it).
 
 Sinks, any combination: ``--save FILE.rrd``; ``--serve``, a ``rerun --serve-web`` bound to
 127.0.0.1 (web viewer and gRPC; the URLs are printed); ``--viewer URL``, a running viewer or
@@ -62,6 +67,7 @@ from seiko.services.parent_death import die_with_parent
 log = logging.getLogger("seiko.monitor")
 
 WRENCH_MAX_AGE = 0.5  # s: a measured wrench older than this is no longer drawn
+MAX_BACKLOG = 0.25  # s: a reference that waited longer in the monitor is not plotted (newest wins)
 
 
 @dataclass
@@ -71,7 +77,8 @@ class MonitorConfig:
     preset: str | None = None  # overrides the preset named by the robot's info
     scenario: str | None = None  # a scenario whose props are drawn too
     scene_rate: float = 30.0  # Hz: the 3D scene, events and state lanes
-    plot_rate: float = 5.0  # Hz: batches of time series (one send per entity and batch)
+    plot_rate: float = 10.0  # Hz: batches of time series (one send per entity and batch), Rerun flushes
+    plot_sample_rate: float = 100.0  # Hz of plotted references, robot clock (0: every reference)
     ghost_rate: float = 10.0  # Hz: the measured posture
     info_timeout: float = 30.0  # s to wait for the robot's info (0: forever)
 
@@ -109,7 +116,8 @@ def drain(subscriber) -> list[zenoh.Sample]:
 class Monitor:
     """Subscriptions of one robot, drawn into a recording by a ``Dashboard``.
 
-    References are all drawn (their scalars are plotted at the robot's rate); of the other
+    References are all decoded (for the sequence gaps and the end-to-end latency); the scene
+    shows the newest, the plots those fresh ones that ``plot_sample_rate`` keeps. Of the other
     topics the newest samples are kept in Zenoh ring channels, which drop the oldest without
     waking Python (joint states and measured wrenches arrive at the adapter's 500 Hz).
     """
@@ -137,15 +145,21 @@ class Monitor:
         self.wrenches: dict[str, tuple[float, Wrench]] = {}  # effector -> (arrival, wrench)
         self.raw: dict[str, tuple[float, EffectorCommand]] = {}  # effector -> (stamp, newest command)
         self.last_command_seq = 0
-        self.counts = {"references": 0, "statuses": 0, "joint_states": 0, "scene_frames": 0, "malformed": 0}
+        self.counts = {
+            "references": 0, "references_plotted": 0, "references_stale": 0,
+            "statuses": 0, "joint_states": 0, "scene_frames": 0, "malformed": 0,
+        }
         # References the network never delivered (gaps in the robot's sequence numbers): the
         # reference key drops under congestion by design; ``references_dropped`` is ours.
         self.references_missed = 0
-        self.scene_lags: deque[float] = deque(maxlen=200_000)  # s, newest reference stamp -> scene handed to Rerun
-        self.plot_lags: deque[float] = deque(maxlen=200_000)  # s, each reference stamp -> its scalars handed to Rerun
+        # s, at each flush of Rerun's batcher: the newest scene's reference stamp -> now, and
+        # each plotted reference's stamp -> now (its scalars leave in that flush)
+        self.scene_lags: deque[float] = deque(maxlen=200_000)
+        self.plot_lags: deque[float] = deque(maxlen=200_000)
         self.latencies: deque[float] = deque(maxlen=200_000)  # s, operator send -> reference arrival
         self._unplotted: list[float] = []  # stamps of references whose scalars wait for the next plot batch
         self._next_ghost = self._next_plot = 0.0
+        self._next_sample = float("-inf")  # robot stamp from which the next reference is plotted
 
     # --- start-up ------------------------------------------------------------------------------
 
@@ -220,9 +234,10 @@ class Monitor:
                     self.raw[command.name] = (message.header.stamp, command)
         for status in self._decoded("status", Status):
             self._status(status)
+        received = time.time()
         for arrival, payload in self.references.drain():
             if (reference := self._decode(Reference, payload)) is not None:
-                self._reference(arrival, reference)
+                self._reference(arrival, reference, fresh=received - arrival <= MAX_BACKLOG)
         for joints in self._decoded("joints/state", JointState):
             self.joints = joints
             self.counts["joint_states"] += 1
@@ -235,11 +250,14 @@ class Monitor:
             now = time.time()
             dashboard.scalar("/plots/latency/monitor_lag_ms", now, (now - self.reference.header.stamp) * 1e3)
         dashboard.flush(series=plot)
-        handed = time.time()
-        if self.reference is not None:
-            self.scene_lags.append(handed - self.reference.header.stamp)
         if plot:
-            self.plot_lags.extend(handed - stamp for stamp in self._unplotted)
+            # Rows wait in Rerun's batcher until it flushes (every 200 ms by default): start that
+            # flush now, so that the lag measured here is when the data leaves for the sinks.
+            self.recording.flush(timeout_sec=0.0)
+            sent = time.time()
+            if self.reference is not None:
+                self.scene_lags.append(sent - self.reference.header.stamp)
+            self.plot_lags.extend(sent - stamp for stamp in self._unplotted)
             self._unplotted = []
             self._next_plot = time.monotonic() + 1.0 / self.config.plot_rate
 
@@ -255,24 +273,37 @@ class Monitor:
             log.debug("malformed %s: %s", message_type.__name__, error)
             return None
 
-    def _reference(self, arrival: float, reference: Reference) -> None:
+    def _reference(self, arrival: float, reference: Reference, fresh: bool) -> None:
+        """Take in one reference: count it, and plot it if it is ``fresh`` (it did not wait more
+        than MAX_BACKLOG here) and due (``plot_sample_rate``)."""
         dashboard = self.dashboard
         t = reference.header.stamp
-        if self.reference is not None:
-            dashboard.scalar("/plots/latency/period_ms", t, (t - self.reference.header.stamp) * 1e3)
-            self.references_missed += max(0, reference.header.seq - self.reference.header.seq - 1)
+        previous = self.reference
+        self.reference = reference
+        self.counts["references"] += 1
+        if previous is not None:
+            self.references_missed += max(0, reference.header.seq - previous.header.seq - 1)
         if reference.command_seq and reference.command_seq != self.last_command_seq:
             # The first reference carrying a new command: operator send -> reference received.
             latency = arrival - reference.command_stamp
             self.latencies.append(latency)
             dashboard.scalar("/plots/latency/end_to_end_ms", t, latency * 1e3)
             self.last_command_seq = reference.command_seq
+        # Contact phases are changes, rare and each one meaningful: never decimated.
+        dashboard.phases(t, {e.name: e.phase.value for e in reference.effectors})
+        if not fresh:
+            self.counts["references_stale"] += 1
+            return
+        if t < self._next_sample:
+            return
+        if self.config.plot_sample_rate > 0:
+            self._next_sample = t + 1.0 / self.config.plot_sample_rate
+        if previous is not None:
+            dashboard.scalar("/plots/latency/period_ms", t, (t - previous.header.stamp) * 1e3)
         dashboard.posture_scalars(t, reference.tau)
         dashboard.contact_scalars(t, reference.effectors)
-        dashboard.phases(t, {e.name: e.phase.value for e in reference.effectors})
-        self.reference = reference
         self._unplotted.append(t)
-        self.counts["references"] += 1
+        self.counts["references_plotted"] += 1
 
     def _status(self, status: Status) -> None:
         dashboard = self.dashboard
@@ -456,7 +487,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", help="preset name or TOML path (default: the one the robot's info names)")
     parser.add_argument("--scenario", metavar="FILE", help="also draw this scenario's props")
     parser.add_argument("--scene-rate", type=float, default=30.0, help="Hz of the 3D scene (default 30)")
-    parser.add_argument("--plot-rate", type=float, default=5.0, help="Hz of the batched time-series sends (default 5)")
+    parser.add_argument("--plot-rate", type=float, default=10.0, help="Hz of the batched time-series sends (default 10)")
+    parser.add_argument("--plot-sample-rate", type=float, default=100.0,
+                        help="Hz of the plotted references, on the robot's clock (default 100; 0: every one)")
     parser.add_argument("--ghost-rate", type=float, default=10.0, help="Hz of the measured-posture ghost (default 10)")
     parser.add_argument("--name", help="monitor identity for alive/monitor/<name> (default monitor-<pid>)")
     parser.add_argument("--info-timeout", type=float, default=30.0, help="s to wait for the robot (default 30; 0: forever)")
@@ -474,7 +507,7 @@ def main(args: argparse.Namespace) -> int:
         usage.load_scenario(args.scenario)
     config = MonitorConfig(
         robot_id=args.robot_id, preset=args.preset, scenario=args.scenario, scene_rate=args.scene_rate,
-        plot_rate=args.plot_rate, ghost_rate=args.ghost_rate, info_timeout=args.info_timeout,
+        plot_rate=args.plot_rate, plot_sample_rate=args.plot_sample_rate, ghost_rate=args.ghost_rate, info_timeout=args.info_timeout,
         **({"name": args.name} if args.name else {}),
     )
     stop = threading.Event()

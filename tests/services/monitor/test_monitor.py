@@ -65,13 +65,18 @@ def test_the_monitor_records_a_live_robot(stack):
 
     summary = json.loads(summary_path.read_text())
     print(f"\nmonitor: {summary['references']} references ({summary['references_missed']} missed) over {ticks} robot ticks, "
-          f"scene lag p50 {summary['scene_lag_ms'][0]:.0f} ms, plots {summary['plot_lag_ms'][0]:.0f} ms")
+          f"{summary['references_plotted']} plotted, {summary['references_stale']} stale; "
+          f"lag p50/p99/max: scene {summary['scene_lag_ms']} ms, plots {summary['plot_lag_ms']} ms")
     # It took in what the robot published while it watched and dropped none itself: it keeps up
     # with the robot, however fast that runs. (The network may drop a few references under load:
     # that key drops rather than blocks the robot; the monitor counts the gaps.)
     received = summary["references"] + summary["references_missed"]
     assert summary["references_dropped"] == 0 and received >= 0.98 * ticks
     assert summary["references_missed"] <= 0.2 * ticks
+    # Newest wins: what it sends is at most MAX_BACKLOG + a plot batch (100 ms) + a step old by
+    # design, well under 1 s; a slow step shows as stale references, not as a growing lag.
+    assert summary["scene_lag_ms"][1] < 1000.0 and summary["plot_lag_ms"][1] < 1000.0
+    assert summary["references_plotted"] + summary["references_stale"] <= summary["references"]
     recording = read_recording(rrd)
     robot = TALOS.robot(with_visuals=True)
     assert recording.blueprints == 1 and not Path(f"{rrd}.optimizing").exists()
@@ -91,10 +96,11 @@ def test_the_monitor_records_a_live_robot(stack):
     achieved = np.array(recording.column("/world/targets/left_hand/achieved", "Transform3D:translation"))[:, 0]
     assert np.linalg.norm(achieved[-1] - target) < np.linalg.norm(achieved[0] - target) - 0.05
 
-    # Scalars of every reference, on the robot's clock: 2 ms apart, or as late as its ticks came
-    # on this machine in this run.
+    # Scalars decimated to --plot-sample-rate (100 Hz) on the robot's clock: 10 ms apart, or as
+    # late as its ticks came on this machine in this run.
     times = recording.times("/plots/torque/max")
-    assert len(times) > 1500 and 0.0018 < np.median(np.diff(times)) < 1.1 * max(period, 0.002)
+    assert len(times) == summary["references_plotted"] and len(times) > 0.5 * ticks * 0.002 / 0.01
+    assert 0.0098 < np.median(np.diff(times)) < 0.0102 + 1.1 * period
     ratios = np.array(recording.column("/plots/torque/joints", "Scalars:scalars"))
     assert ratios.shape == (len(times), robot.nj) and np.allclose(
         np.array(recording.column("/plots/torque/max", "Scalars:scalars"))[:, 0], ratios.max(axis=1)
