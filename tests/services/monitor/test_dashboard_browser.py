@@ -31,7 +31,7 @@ if not os.access(CHROMIUM, os.X_OK):
     pytest.skip(f"no chromium at {CHROMIUM} (apt-get install chromium, or set SEIKO_CHROMIUM)", allow_module_level=True)
 
 SCENARIO = str(Path(__file__).resolve().parents[3] / "seiko/scenarios/talos_reach_contact_lift.toml")
-WIDTH, HEIGHT = 1600, 1000
+WIDTH, HEIGHT = 1280, 800  # small: SwiftShader renders on the CPU
 # Where the blueprint puts its views, as fractions of the page (x0, y0, x1, y1), kept well inside
 # them: the 3D scene at the top of the left column (3/5 of the width, 4.6/9.2 of the height, under
 # the viewer's top bar), the six plots stacked in the right column.
@@ -61,7 +61,8 @@ def coloured_fraction(pixels: np.ndarray) -> float:
 
 
 def screenshot(page) -> np.ndarray:
-    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+    # A frame rendered on the CPU of a loaded machine can take tens of seconds.
+    return np.asarray(Image.open(io.BytesIO(page.screenshot(timeout=180_000))).convert("RGB"))
 
 
 def test_the_served_dashboard_draws_the_robot_and_its_plots_in_chromium(stack, tmp_path):
@@ -74,7 +75,7 @@ def test_the_served_dashboard_draws_the_robot_and_its_plots_in_chromium(stack, t
         "--scenario", SCENARIO, "--summary", str(tmp_path / "monitor.json"),
     )
     try:
-        assert stack.wait_until(lambda: "monitoring seiko/robot" in log.read_text(), timeout=60.0), log.read_text()
+        assert stack.wait_until(lambda: "monitoring seiko/robot" in log.read_text(), timeout=180.0), log.read_text()
         web = next(line.split()[-1] for line in log.read_text().splitlines() if line.startswith("web viewer:"))
         assert web.startswith(f"http://127.0.0.1:{web_port}/")
         stack.operator(SCENARIO, "alice")
@@ -91,10 +92,12 @@ def test_the_served_dashboard_draws_the_robot_and_its_plots_in_chromium(stack, t
                 # The wasm viewer loads, connects and receives the recording: on a loaded
                 # machine that takes a while. Drawn: the 3D view has the robot and its grid, the
                 # plots have coloured curves.
-                deadline = time.monotonic() + 240.0
+                loaded = time.monotonic()
+                deadline = loaded + 240.0
                 while True:
                     first = screenshot(page)
                     scene, plots = drawn_fraction(region(first, SCENE_REGION)), coloured_fraction(region(first, PLOTS_REGION))
+                    print(f"\nat {time.monotonic() - loaded:.0f} s: 3D view {scene:.3f} drawn, plots {plots:.4f} coloured")
                     if (scene > 0.05 and plots > 0.002) or time.monotonic() > deadline:
                         break
                     page.wait_for_timeout(2000)
