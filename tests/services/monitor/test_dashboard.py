@@ -15,7 +15,7 @@ import pytest
 import rerun as rr
 
 from seiko.preset import load_preset
-from seiko.services.monitor.dashboard import MOVE_TOLERANCE
+from seiko.services.monitor.dashboard import MOVE_TOLERANCE, TIMELINE, blueprint
 from seiko.services.monitor.scene import FORCE_SCALE
 
 TALOS = load_preset("talos")
@@ -152,3 +152,11 @@ def test_retarget_writes_a_recording_with_the_run_in_it(tmp_path):
     assert np.all(edges[:, 0] * to_com[:, 1] - edges[:, 1] * to_com[:, 0] > 0)  # standing: CoM over the support polygon
     assert recording.column("/states/contacts/left_foot", "StateChange:state")[0] == ["enabled"]
     assert any("left_hand target offset" in text[0] for text in recording.column("/log", "TextLog:text"))
+
+
+def test_the_blueprint_opens_on_the_robot_timeline_and_follows_it_live():
+    # Everything is logged on TIMELINE; the viewer's own default, log_time, shows the batched
+    # plots empty.
+    assert blueprint(live=True).time_panel.timeline == TIMELINE == blueprint(live=False).time_panel.timeline
+    assert blueprint(live=True).time_panel.play_state == "following"
+    assert blueprint(live=False).time_panel.play_state is None  # a recording opens where the viewer likes

@@ -73,6 +73,9 @@ def test_the_served_dashboard_draws_the_robot_and_its_plots_in_chromium(stack, t
     monitor, log = start_monitor(
         stack, "--serve", "--web-port", str(web_port), "--grpc-port", str(grpc_port),
         "--scenario", SCENARIO, "--summary", str(tmp_path / "monitor.json"),
+        # Gentle on a viewer that renders on the CPU of a shared machine: a slow browser blocks
+        # the gRPC server's broadcast, and pages stop painting while they ingest.
+        "--scene-rate", "10", "--plot-sample-rate", "20",
     )
     try:
         assert stack.wait_until(lambda: "monitoring seiko/robot" in log.read_text(), timeout=180.0), log.read_text()
