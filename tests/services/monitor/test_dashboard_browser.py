@@ -99,12 +99,12 @@ def test_the_served_dashboard_draws_the_robot_and_its_plots_in_chromium(stack, t
                 deadline = loaded + 240.0
                 while True:
                     first = screenshot(page)
+                    Image.fromarray(first).save(tmp_path / "dashboard.png")  # the evidence, if it fails
                     scene, plots = drawn_fraction(region(first, SCENE_REGION)), coloured_fraction(region(first, PLOTS_REGION))
                     print(f"\nat {time.monotonic() - loaded:.0f} s: 3D view {scene:.3f} drawn, plots {plots:.4f} coloured")
                     if (scene > 0.05 and plots > 0.002) or time.monotonic() > deadline:
                         break
                     page.wait_for_timeout(2000)
-                Image.fromarray(first).save(tmp_path / "dashboard.png")
                 assert scene > 0.05, f"3D view not drawn ({scene:.3f} of it); see {tmp_path / 'dashboard.png'}"
                 assert plots > 0.002, f"plots not drawn ({plots:.4f} coloured); see {tmp_path / 'dashboard.png'}"
                 # Live: a couple of seconds on, the plots have scrolled with the robot's clock.
