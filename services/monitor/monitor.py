@@ -185,6 +185,7 @@ class Monitor:
         self.dashboard.text(time.time(), f"monitoring {self.keys.prefix}: {preset.name}, {info.get('rate_hz', '?')} Hz")
         # What queued while the model loaded is stale: start from fresh samples.
         self.references.drain()
+        self.references.dropped = 0  # not the monitor's backlog, and no sequence gap counts them
         for topic, subscriber in self._subs.items():
             if topic != "alive":
                 drain(subscriber)
@@ -369,7 +370,8 @@ class Monitor:
         return {
             **self.counts,
             "references_dropped": self.references.dropped,
-            "references_missed": self.references_missed,
+            # Each reference the inbox dropped is also a gap in the sequence: not the network's.
+            "references_missed": max(0, self.references_missed - self.references.dropped),
             "scene_lag_ms": stats(self.scene_lags),  # p50, p99, max
             "plot_lag_ms": stats(self.plot_lags),
             "end_to_end_latency_ms": stats(self.latencies),

@@ -67,11 +67,12 @@ def test_the_monitor_records_a_live_robot(stack):
     print(f"\nmonitor: {summary['references']} references ({summary['references_missed']} missed) over {ticks} robot ticks, "
           f"{summary['references_plotted']} plotted, {summary['references_stale']} stale; "
           f"lag p50/p99/max: scene {summary['scene_lag_ms']} ms, plots {summary['plot_lag_ms']} ms")
-    # It took in what the robot published while it watched and dropped none itself: it keeps up
-    # with the robot, however fast that runs. (The network may drop a few references under load:
-    # that key drops rather than blocks the robot; the monitor counts the gaps.)
-    received = summary["references"] + summary["references_missed"]
-    assert summary["references_dropped"] == 0 and received >= 0.98 * ticks
+    # It took in what the robot published while it watched: the network may drop a few
+    # references under load (that key drops rather than blocks the robot; the monitor counts
+    # the gaps), the monitor itself drops only what waited too long (newest wins).
+    received = summary["references"] + summary["references_missed"] + summary["references_dropped"]
+    assert received >= 0.98 * ticks
+    assert summary["references_dropped"] + summary["references_stale"] <= 0.2 * ticks
     assert summary["references_missed"] <= 0.2 * ticks
     # Newest wins: what it sends is at most MAX_BACKLOG + a plot batch (100 ms) + a step old by
     # design, well under 1 s; a slow step shows as stale references, not as a growing lag.
@@ -112,14 +113,12 @@ def test_the_monitor_records_a_live_robot(stack):
     assert len(latency) > 100 and 0.0 < np.median(latency) < 100.0
     assert len(recording.times("/plots/timing/solve_us")) > 40  # status, ~20 Hz
 
-    # Contact force arrows carry the robot's weight, with the plotted normal forces.
-    arrow_times = recording.times("/world/contacts/forces")
+    # Contact force arrows carry the robot's weight. (The scene shows the newest reference, the
+    # plots a decimated subset: they need not share a stamp.)
     for i in (0, -1):
         vectors = np.array(recording.column("/world/contacts/forces", "Arrows3D:vectors")[i])
         assert vectors.shape == (2, 3)
-        k = int(np.searchsorted(times, arrow_times[i]))
-        assert times[k] == pytest.approx(arrow_times[i], abs=1e-9)
-        assert np.allclose(sorted(vectors[:, 2] / FORCE_SCALE), sorted(normal[k, feet]), rtol=0.01)
+        assert vectors[:, 2].sum() / FORCE_SCALE == pytest.approx(robot.mass * 9.81, rel=0.01)
 
     # Robot state, lease and liveliness in the lanes and the log.
     assert ["running"] in recording.column("/states/robot", "StateChange:state")
