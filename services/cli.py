@@ -1,7 +1,8 @@
 """The ``seiko`` command line: one entry point, one subcommand per tool or process.
 
 Each subcommand lives in its own module with ``add_arguments(parser)`` and ``main(args) -> int``;
-``SUBCOMMANDS`` lists them.
+``SUBCOMMANDS`` lists them. A ``UsageError`` from a subcommand (``seiko.services.usage``) ends
+it with one line, ``seiko <command>: <message>``, and exit code 2.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ SUBCOMMANDS = [
     ("bench", "seiko.services.tools.bench", "time whole retargeting steps (or --e2e: latency over Zenoh)"),
     ("robot", "seiko.services.robot.service", "the robot-side service: SEIKO at a fixed rate over Zenoh"),
     ("operator", "seiko.services.operator.main", "the operator-side process"),
+    ("freeze", "seiko.services.operator.freeze", "the supervisor's emergency freeze: take every effector, hold every target"),
     ("adapter", "seiko.services.adapter.main", "an adapter: simulated robot or CAN drives"),
     ("router", "seiko.services.router", "a Zenoh router: the hub of a multi-machine deployment (TLS, access control)"),
     ("up", "seiko.services.launch.up", "start the processes a stack file describes; stop them all on Ctrl-C"),
@@ -40,12 +42,33 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return run_subcommand(argv)
+    except KeyboardInterrupt:
+        # Ctrl-C where no handler of the command's own takes it: the long-running commands stop
+        # cleanly on SIGINT (and write their summaries) once they have started; before that they
+        # are importing or loading and have nothing to summarize. An interrupt is not a bug.
+        return 130
+
+
+def run_subcommand(argv: list[str] | None) -> int:
+    """Parse, configure logging and run the subcommand; a ``UsageError`` becomes one line."""
+    # Imported here, like the subcommands, so that a Ctrl-C while they load (a second or more:
+    # Pinocchio, Zenoh, Rerun) is inside main's guard.
+    from seiko.services.usage import UsageError
+
     args = build_parser().parse_args(argv)
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
-    return args.func(args)
+    try:
+        return args.func(args)
+    except UsageError as error:
+        # One line whatever the message: a list of problems (a joint map's) is joined.
+        message = "; ".join(line.strip() for line in str(error).splitlines() if line.strip())
+        print(f"seiko {args.command}: {message}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

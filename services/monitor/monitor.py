@@ -3,11 +3,16 @@
 It asks the robot's ``info`` for its preset, subscribes to every topic of the robot (reference,
 status, joints/state, cmd/effectors, cmd/contacts, wrench/*, the liveliness tokens) and draws
 them with ``seiko.services.monitor.dashboard``: the 3D scene of the newest reference at ``--scene-rate`` (30 Hz),
-the measured ghost at ``--ghost-rate`` (10 Hz), every reference's scalars at the robot's rate, sent
-in batches at ``--plot-rate`` (5 Hz: one call per entity and batch). Receive queues are bounded
-and drop their oldest samples, so a monitor that falls behind shows fresh data late instead of
-a growing backlog, and never slows the robot down. Rerun's own batcher adds up to 200 ms before
-data reaches a sink.
+the measured ghost at ``--ghost-rate`` (10 Hz), the references' scalars decimated to
+``--plot-sample-rate`` (100 Hz, on the robot's clock), everything sent in batches at ``--plot-rate``
+(10 Hz: one call per entity and batch, then Rerun's batcher is flushed at once).
+
+Newest wins: receive queues are bounded and drop their oldest samples, and a reference that
+waited more than MAX_BACKLOG in the monitor is counted (``references_stale``) but not plotted. So
+what the monitor sends is at most MAX_BACKLOG + 1 / plot_rate + one step old, however slow the
+machine, and it never slows the robot down. ``scene_lag_ms`` and ``plot_lag_ms`` measure that
+age against the robot's stamps at the moment Rerun's batcher is flushed (not when rows were
+queued in it).
 
 Sinks, any combination: ``--save FILE.rrd``; ``--serve``, a ``rerun --serve-web`` bound to
 127.0.0.1 (web viewer and gRPC; the URLs are printed); ``--viewer URL``, a running viewer or
@@ -54,6 +59,7 @@ from seiko.rate_loop import percentiles
 from seiko.scenario import load_scenario
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
+from seiko.services import usage
 from seiko.services.launch.local_stack import free_port
 from seiko.services.monitor.dashboard import APP_ID, Dashboard, blueprint
 from seiko.services.parent_death import die_with_parent
@@ -61,6 +67,7 @@ from seiko.services.parent_death import die_with_parent
 log = logging.getLogger("seiko.monitor")
 
 WRENCH_MAX_AGE = 0.5  # s: a measured wrench older than this is no longer drawn
+MAX_BACKLOG = 0.25  # s: a reference that waited longer in the monitor is not plotted (newest wins)
 
 
 @dataclass
@@ -70,7 +77,8 @@ class MonitorConfig:
     preset: str | None = None  # overrides the preset named by the robot's info
     scenario: str | None = None  # a scenario whose props are drawn too
     scene_rate: float = 30.0  # Hz: the 3D scene, events and state lanes
-    plot_rate: float = 5.0  # Hz: batches of time series (one send per entity and batch)
+    plot_rate: float = 10.0  # Hz: batches of time series (one send per entity and batch), Rerun flushes
+    plot_sample_rate: float = 100.0  # Hz of plotted references, robot clock (0: every reference)
     ghost_rate: float = 10.0  # Hz: the measured posture
     info_timeout: float = 30.0  # s to wait for the robot's info (0: forever)
 
@@ -108,7 +116,8 @@ def drain(subscriber) -> list[zenoh.Sample]:
 class Monitor:
     """Subscriptions of one robot, drawn into a recording by a ``Dashboard``.
 
-    References are all drawn (their scalars are plotted at the robot's rate); of the other
+    References are all decoded (for the sequence gaps and the end-to-end latency); the scene
+    shows the newest, the plots those fresh ones that ``plot_sample_rate`` keeps. Of the other
     topics the newest samples are kept in Zenoh ring channels, which drop the oldest without
     waking Python (joint states and measured wrenches arrive at the adapter's 500 Hz).
     """
@@ -136,15 +145,21 @@ class Monitor:
         self.wrenches: dict[str, tuple[float, Wrench]] = {}  # effector -> (arrival, wrench)
         self.raw: dict[str, tuple[float, EffectorCommand]] = {}  # effector -> (stamp, newest command)
         self.last_command_seq = 0
-        self.counts = {"references": 0, "statuses": 0, "joint_states": 0, "scene_frames": 0, "malformed": 0}
+        self.counts = {
+            "references": 0, "references_plotted": 0, "references_stale": 0,
+            "statuses": 0, "joint_states": 0, "scene_frames": 0, "malformed": 0,
+        }
         # References the network never delivered (gaps in the robot's sequence numbers): the
         # reference key drops under congestion by design; ``references_dropped`` is ours.
         self.references_missed = 0
-        self.scene_lags: deque[float] = deque(maxlen=200_000)  # s, newest reference stamp -> scene handed to Rerun
-        self.plot_lags: deque[float] = deque(maxlen=200_000)  # s, each reference stamp -> its scalars handed to Rerun
+        # s, at each flush of Rerun's batcher: the newest scene's reference stamp -> now, and
+        # each plotted reference's stamp -> now (its scalars leave in that flush)
+        self.scene_lags: deque[float] = deque(maxlen=200_000)
+        self.plot_lags: deque[float] = deque(maxlen=200_000)
         self.latencies: deque[float] = deque(maxlen=200_000)  # s, operator send -> reference arrival
         self._unplotted: list[float] = []  # stamps of references whose scalars wait for the next plot batch
         self._next_ghost = self._next_plot = 0.0
+        self._next_sample = float("-inf")  # robot stamp from which the next reference is plotted
 
     # --- start-up ------------------------------------------------------------------------------
 
@@ -170,6 +185,7 @@ class Monitor:
         self.dashboard.text(time.time(), f"monitoring {self.keys.prefix}: {preset.name}, {info.get('rate_hz', '?')} Hz")
         # What queued while the model loaded is stale: start from fresh samples.
         self.references.drain()
+        self.references.dropped = 0  # not the monitor's backlog, and no sequence gap counts them
         for topic, subscriber in self._subs.items():
             if topic != "alive":
                 drain(subscriber)
@@ -219,9 +235,10 @@ class Monitor:
                     self.raw[command.name] = (message.header.stamp, command)
         for status in self._decoded("status", Status):
             self._status(status)
+        received = time.time()
         for arrival, payload in self.references.drain():
             if (reference := self._decode(Reference, payload)) is not None:
-                self._reference(arrival, reference)
+                self._reference(arrival, reference, fresh=received - arrival <= MAX_BACKLOG)
         for joints in self._decoded("joints/state", JointState):
             self.joints = joints
             self.counts["joint_states"] += 1
@@ -234,11 +251,14 @@ class Monitor:
             now = time.time()
             dashboard.scalar("/plots/latency/monitor_lag_ms", now, (now - self.reference.header.stamp) * 1e3)
         dashboard.flush(series=plot)
-        handed = time.time()
-        if self.reference is not None:
-            self.scene_lags.append(handed - self.reference.header.stamp)
         if plot:
-            self.plot_lags.extend(handed - stamp for stamp in self._unplotted)
+            # Rows wait in Rerun's batcher until it flushes (every 200 ms by default): start that
+            # flush now, so that the lag measured here is when the data leaves for the sinks.
+            self.recording.flush(timeout_sec=0.0)
+            sent = time.time()
+            if self.reference is not None:
+                self.scene_lags.append(sent - self.reference.header.stamp)
+            self.plot_lags.extend(sent - stamp for stamp in self._unplotted)
             self._unplotted = []
             self._next_plot = time.monotonic() + 1.0 / self.config.plot_rate
 
@@ -254,24 +274,37 @@ class Monitor:
             log.debug("malformed %s: %s", message_type.__name__, error)
             return None
 
-    def _reference(self, arrival: float, reference: Reference) -> None:
+    def _reference(self, arrival: float, reference: Reference, fresh: bool) -> None:
+        """Take in one reference: count it, and plot it if it is ``fresh`` (it did not wait more
+        than MAX_BACKLOG here) and due (``plot_sample_rate``)."""
         dashboard = self.dashboard
         t = reference.header.stamp
-        if self.reference is not None:
-            dashboard.scalar("/plots/latency/period_ms", t, (t - self.reference.header.stamp) * 1e3)
-            self.references_missed += max(0, reference.header.seq - self.reference.header.seq - 1)
+        previous = self.reference
+        self.reference = reference
+        self.counts["references"] += 1
+        if previous is not None:
+            self.references_missed += max(0, reference.header.seq - previous.header.seq - 1)
         if reference.command_seq and reference.command_seq != self.last_command_seq:
             # The first reference carrying a new command: operator send -> reference received.
             latency = arrival - reference.command_stamp
             self.latencies.append(latency)
             dashboard.scalar("/plots/latency/end_to_end_ms", t, latency * 1e3)
             self.last_command_seq = reference.command_seq
+        # Contact phases are changes, rare and each one meaningful: never decimated.
+        dashboard.phases(t, {e.name: e.phase.value for e in reference.effectors})
+        if not fresh:
+            self.counts["references_stale"] += 1
+            return
+        if t < self._next_sample:
+            return
+        if self.config.plot_sample_rate > 0:
+            self._next_sample = t + 1.0 / self.config.plot_sample_rate
+        if previous is not None:
+            dashboard.scalar("/plots/latency/period_ms", t, (t - previous.header.stamp) * 1e3)
         dashboard.posture_scalars(t, reference.tau)
         dashboard.contact_scalars(t, reference.effectors)
-        dashboard.phases(t, {e.name: e.phase.value for e in reference.effectors})
-        self.reference = reference
         self._unplotted.append(t)
-        self.counts["references"] += 1
+        self.counts["references_plotted"] += 1
 
     def _status(self, status: Status) -> None:
         dashboard = self.dashboard
@@ -284,6 +317,8 @@ class Monitor:
             dashboard.scalar(f"/plots/ratios/top/{name}", t, value)
         dashboard.state("robot", t, status.state, describe="robot")
         dashboard.state("lease", t, status.lease_holder or "nobody", describe="lease holder")
+        for effector in status.effectors:  # the lease is per effector: who drives each one
+            dashboard.state(f"leases/{effector.name}", t, effector.holder or "nobody")
         for event in status.events:
             dashboard.text(t, event)
         for fault in status.faults:
@@ -335,7 +370,8 @@ class Monitor:
         return {
             **self.counts,
             "references_dropped": self.references.dropped,
-            "references_missed": self.references_missed,
+            # Each reference the inbox dropped is also a gap in the sequence: not the network's.
+            "references_missed": max(0, self.references_missed - self.references.dropped),
             "scene_lag_ms": stats(self.scene_lags),  # p50, p99, max
             "plot_lag_ms": stats(self.plot_lags),
             "end_to_end_latency_ms": stats(self.latencies),
@@ -419,6 +455,18 @@ def rerun_executable() -> str:
     return binary if os.path.exists(binary) else "rerun"
 
 
+def _bindable(port: int) -> bool:
+    """Whether a server could listen on 127.0.0.1:``port`` (SO_REUSEADDR, as servers bind: a
+    port whose connections are closing still counts as free)."""
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
 def _listening(port: int) -> bool:
     try:
         with socket.create_connection(("127.0.0.1", port), timeout=0.2):
@@ -441,7 +489,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", help="preset name or TOML path (default: the one the robot's info names)")
     parser.add_argument("--scenario", metavar="FILE", help="also draw this scenario's props")
     parser.add_argument("--scene-rate", type=float, default=30.0, help="Hz of the 3D scene (default 30)")
-    parser.add_argument("--plot-rate", type=float, default=5.0, help="Hz of the batched time-series sends (default 5)")
+    parser.add_argument("--plot-rate", type=float, default=10.0, help="Hz of the batched time-series sends (default 10)")
+    parser.add_argument("--plot-sample-rate", type=float, default=100.0,
+                        help="Hz of the plotted references, on the robot's clock (default 100; 0: every one)")
     parser.add_argument("--ghost-rate", type=float, default=10.0, help="Hz of the measured-posture ghost (default 10)")
     parser.add_argument("--name", help="monitor identity for alive/monitor/<name> (default monitor-<pid>)")
     parser.add_argument("--info-timeout", type=float, default=30.0, help="s to wait for the robot (default 30; 0: forever)")
@@ -451,11 +501,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     if not (args.save or args.serve or args.viewer):
-        print("seiko monitor: choose a sink: --save FILE.rrd, --serve or --viewer URL", file=sys.stderr)
-        return 2
+        raise usage.UsageError("choose a sink: --save FILE.rrd, --serve or --viewer URL")
+    # The user's files before anything starts (the robot's own preset is only known once it answers).
+    if args.preset:
+        usage.load_preset(args.preset)
+    if args.scenario:
+        usage.load_scenario(args.scenario)
     config = MonitorConfig(
         robot_id=args.robot_id, preset=args.preset, scenario=args.scenario, scene_rate=args.scene_rate,
-        plot_rate=args.plot_rate, ghost_rate=args.ghost_rate, info_timeout=args.info_timeout,
+        plot_rate=args.plot_rate, plot_sample_rate=args.plot_sample_rate, ghost_rate=args.ghost_rate, info_timeout=args.info_timeout,
         **({"name": args.name} if args.name else {}),
     )
     stop = threading.Event()
@@ -466,6 +520,10 @@ def main(args: argparse.Namespace) -> int:
     if args.save:
         sinks.append(rr.FileSink(args.save))
     if args.serve:
+        for port, option in ((args.grpc_port, "--grpc-port"), (args.web_port, "--web-port")):
+            if port and not _bindable(port):
+                raise usage.UsageError(usage.port_in_use(
+                    f"127.0.0.1:{port}", f"a Rerun viewer already running? {option} chooses another, 0 any free one"))
         try:
             server = ViewerServer(args.grpc_port, args.web_port)
         except (RuntimeError, OSError) as error:

@@ -1,10 +1,12 @@
 """The operator's side of the protocol over Zenoh: the lease, commands, and the robot's status.
 
 ``OperatorClient`` is what every operator input (scenario, keyboard, gamepad, replay) drives: it
-acquires the robot's ``control`` lease, declares the operator's liveliness, publishes effector
-commands, contact requests, base wrenches and simulated pushes (and hands what it sends to a
-session recorder, when one is attached), and keeps the newest ``status`` with the rejections and
-events the robot reported. Keeping the lease through losses is ``lease_keeper``'s job.
+acquires the robot's ``control`` lease for the effectors it drives (all of them unless told
+otherwise; as the supervisor, with the robot's supervisor key, whoever holds them), declares the
+operator's liveliness, publishes effector commands, contact requests, base wrenches and
+simulated pushes (and hands what it sends to a session recorder, when one is attached), and
+keeps the newest ``status`` with the rejections and events the robot reported. Keeping the
+lease through losses is ``lease_keeper``'s job.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import logging
 import threading
 import time
 from collections import deque
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
@@ -95,12 +98,25 @@ class PendingControl:
 
 
 class OperatorClient:
-    """The operator's side of the protocol: lease, commands, status."""
+    """The operator's side of the protocol: lease, commands, status.
 
-    def __init__(self, session: zenoh.Session, keys: Keys, identity: str) -> None:
+    ``effectors``: those this operator drives, the lease it asks for (empty: all of them).
+    ``supervisor_key``: the robot's supervisor key: ``acquire`` then takes the effectors from
+    whoever holds them (docs/protocol.md, *The lease*). ``endpoints``: where the session
+    connects, named when no robot answers.
+    """
+
+    def __init__(
+        self, session: zenoh.Session, keys: Keys, identity: str, effectors: Sequence[str] = (),
+        supervisor_key: str | None = None, endpoints: Sequence[str] = (),
+    ) -> None:
         self.session = session
         self.keys = keys
         self.identity = identity
+        self.wanted = list(effectors)
+        self.supervisor_key = supervisor_key
+        self.effectors: list[str] = []  # what the robot's last granted reply says this client holds
+        self.endpoints = list(endpoints)
         self.sequencer = Sequencer(identity)
         self._status_lock = threading.Lock()
         self.status: Status | None = None
@@ -175,8 +191,14 @@ class OperatorClient:
         return None
 
     def ask_control(self, action: ControlAction, timeout: float = 2.0) -> PendingControl:
-        """Send a control request; its answer comes later (``PendingControl``)."""
-        request = ControlRequest(self.sequencer.header(Kind.CONTROL_REQUEST), action)
+        """Send a control request — an acquire of this client's effectors (a supervisor's with its
+        key), or a release of all it holds; its answer comes later (``PendingControl``)."""
+        acquire = ControlAction(action) is ControlAction.ACQUIRE
+        supervise = acquire and self.supervisor_key is not None
+        request = ControlRequest(
+            self.sequencer.header(Kind.CONTROL_REQUEST), action, self.wanted if acquire else [], supervise,
+            self.supervisor_key if supervise else "",
+        )
         return PendingControl(self.session.get(self.keys.control, payload=request.encode(), timeout=timeout))
 
     def request_control(self, action: ControlAction, timeout: float = 2.0) -> ControlReply | None:
@@ -188,14 +210,17 @@ class OperatorClient:
         self.sequencer.lease = answer.reply.lease
         self.lease_stamp = answer.reply.header.stamp
         self.lease_granter = answer.replier
+        self.effectors = list(answer.reply.effectors)
 
     def drop_lease(self) -> None:
         """The lease is gone (the robot ended it): its token is void."""
         self.holding_lease = False
         self.sequencer.lease = 0
+        self.effectors = []
 
     def acquire(self, timeout: float = 10.0) -> bool:
-        """Ask for the lease until granted or ``timeout``; logs why it is refused."""
+        """Ask for the lease of this client's effectors until granted or ``timeout``; logs why
+        it is refused."""
         deadline = time.monotonic() + timeout
         last_reason = None
         while time.monotonic() < deadline:
@@ -203,19 +228,33 @@ class OperatorClient:
             reply = answer.wait()
             if reply is not None and reply.granted:
                 self.take_lease(answer)
-                log.info("%s holds the lease of %s", self.identity, self.keys.prefix)
+                log.info("%s holds the lease of %s on %s", self.identity, ", ".join(self.effectors), self.keys.prefix)
                 return True
-            reason = reply.reason if reply else "no robot answered"
+            reason = reply.reason if reply else self.no_answer()
             if reason != last_reason:
                 log.warning("lease refused: %s", reason)
                 last_reason = reason
             time.sleep(0.2)
         return False
 
+    def no_answer(self) -> str:
+        """Why no robot answered, naming where it was asked: nothing reachable there at all, or
+        no robot of this id behind what is."""
+        where = ", ".join(self.endpoints) or "the Zenoh network"
+        if not list(self.session.info.links()):
+            return f"no robot answered: nothing reachable at {where} (is `seiko robot` or `seiko router` running there?)"
+        return f"no robot answered on {self.keys.control} via {where} (is its --robot-id {self.keys.robot_id!r}?)"
+
     def release(self) -> None:
         if self.holding_lease:
             self.request_control(ControlAction.RELEASE)
             self.drop_lease()
+
+    def holds_its_lease(self, status: Status) -> bool:
+        """Whether ``status`` says this client holds every effector it was granted (and some):
+        False after a robot restart, a preemption, or the lease's end."""
+        holders = {e.name: e.holder for e in status.effectors}
+        return bool(self.effectors) and all(holders.get(name) == self.identity for name in self.effectors)
 
     def send_effectors(self, commands: list[EffectorCommand]) -> None:
         message = EffectorCommands(self.sequencer.header(Kind.EFFECTOR_COMMANDS), commands)

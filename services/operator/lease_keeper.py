@@ -61,14 +61,17 @@ def loss_cause(status: Status, identity: str, restarted: bool) -> tuple[LossCaus
     """Why ``identity`` no longer holds the lease, from the status that says so."""
     if restarted:
         return LossCause.ROBOT_RESTARTED, RESTARTED
-    # The robot words its lease changes in ``events`` (seiko.services.robot.lease): "lease of X
-    # expired: ...", "operator X lost: ...", "lease released by X". X whole: not alice in alice-2.
+    # The robot words its lease changes in ``events`` (seiko.services.robot.lease): "lease: X
+    # lost E (no command for 2.0 s)", "... (liveliness token gone)", "... (preempted by
+    # supervisor S)", "lease: X released E". X whole: not alice in alice-2.
     named = re.compile(rf"(?<![\w-]){re.escape(identity)}(?![\w-])")
     for event in status.events:
         if not named.search(event):
             continue
-        if "expired" in event:
+        if "no command for" in event:
             return LossCause.IDLE_TIMEOUT, event
+        if "preempted" in event:
+            return LossCause.TAKEN, event
         if "lost" in event:
             return LossCause.CONNECTION_LOST, event
         if "released" in event:
@@ -119,7 +122,7 @@ class LeaseKeeper:
         self._last_status = now
         if not self.holding:
             return
-        if not restarted and (status.lease_holder == self.client.identity or status.header.stamp <= self.client.lease_stamp):
+        if not restarted and (self.client.holds_its_lease(status) or status.header.stamp <= self.client.lease_stamp):
             return
         cause, detail = loss_cause(status, self.client.identity, restarted)
         self.loss = LeaseLoss(cause, detail, now)

@@ -20,10 +20,10 @@ The inputs import the client (``client``); this entry imports the inputs, and no
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import signal
-import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,8 +31,9 @@ from typing import TYPE_CHECKING
 
 from seiko.protocol import Keys, Status
 from seiko.recording import Recording, RecordingError, load_recording
-from seiko.scenario import Scenario, ScenarioError, load_scenario
+from seiko.scenario import Scenario
 from seiko.services import session as zsession
+from seiko.services import usage
 from seiko.services.operator.client import OperatorClient
 from seiko.services.operator.keyboard import run_keyboard
 from seiko.services.operator.loop import InputSource, WallClock, run, start
@@ -59,12 +60,9 @@ class InputChoice:
 
 
 def choose_input(spec: str) -> InputChoice:
-    """``--input``, loaded; ``ValueError`` with the reason when it is not one."""
+    """``--input``, loaded; a ``UsageError`` with the reason when it is not one."""
     if spec.startswith("scenario:"):
-        try:
-            return InputChoice("scenario", scenario=load_scenario(spec.split(":", 1)[1]))
-        except (ScenarioError, FileNotFoundError) as error:
-            raise ValueError(str(error)) from None
+        return InputChoice("scenario", scenario=usage.load_scenario(spec.split(":", 1)[1]))
     if spec.startswith("replay:"):
         path = spec.split(":", 1)[1]
         try:
@@ -72,14 +70,14 @@ def choose_input(spec: str) -> InputChoice:
         except FileNotFoundError:
             raise ValueError(f"no session file {path!r}") from None
         except (RecordingError, OSError) as error:
-            raise ValueError(str(error)) from None
+            raise usage.UsageError(str(error)) from None
     if spec == "keyboard":
         return InputChoice("keyboard")
     if spec == "gamepad":
         from seiko.services.operator.gamepad import PygameController  # SDL loads only when asked for
 
         return InputChoice("gamepad", controller=PygameController())
-    raise ValueError(f"unknown input {spec!r}: use {INPUTS}")
+    raise usage.UsageError(f"unknown input {spec!r}: use {INPUTS}")
 
 
 def clock_kind(choice: InputChoice, args: argparse.Namespace) -> str:
@@ -124,6 +122,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--input", default="keyboard", help=f"{INPUTS} (default: keyboard)")
     parser.add_argument("--rate", type=float, default=100.0, help="command rate, Hz (default: 100)")
     parser.add_argument("--name", default=None, help="operator identity (default: operator-<pid>)")
+    parser.add_argument("--effectors", default="", metavar="NAMES",
+                        help="comma-separated effectors to acquire and drive, e.g. left_hand (default: all); "
+                             "commands for the others are rejected")
     parser.add_argument("--exit-at-end", action="store_true", help="stop when a scenario ends (a replay always does)")
     parser.add_argument("--clock", choices=["robot", "wall"], default=None,
                         help="a scenario's or a replay's time: robot (the robot's ticks: a slow robot slows the "
@@ -137,16 +138,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     identity = args.name or f"operator-{os.getpid()}"
-    try:
-        choice = choose_input(args.input)
-    except (ValueError, RuntimeError) as error:
-        print(f"seiko operator: {error}", file=sys.stderr)
-        return 2
+    # The input first: a misspelt scenario or input is reported before connecting to anything.
+    choice = choose_input(args.input)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    session = zsession.open_session(args)
-    client = OperatorClient(session, Keys(args.robot_id), identity)
+    config = zsession.config_from_arguments(args)
+    session = zsession.open_config(config)
+    client = OperatorClient(session, Keys(args.robot_id), identity, [n for n in args.effectors.split(",") if n],
+                            endpoints=json.loads(config.get_json("connect/endpoints")))
     recorder = None
     try:
         status = start(client)

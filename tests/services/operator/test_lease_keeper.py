@@ -6,17 +6,22 @@ from __future__ import annotations
 import logging
 from collections import deque
 
+import numpy as np
 import pytest
 
-from seiko.protocol import ControlAction, ControlReply, Header, Keys, Kind, Status
+from seiko.contact import ContactPhase
+from seiko.protocol import ControlAction, ControlReply, EffectorStatus, Header, Keys, Kind, Status
+from seiko.services.operator.client import OperatorClient
 from seiko.services.operator.lease_keeper import LeaseKeeper, LossCause
 
 GRANT_STAMP = 1000.0
 
 
 def status(stamp: float, holder: str, ticks: int, seq: int, events: tuple[str, ...] = ()) -> Status:
+    hands = [EffectorStatus(name, ContactPhase.DISABLED, 0.0, np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]), holder)
+             for name in ("left_hand", "right_hand")]
     return Status(Header(Kind.STATUS, seq, stamp, "robot/robot"), "running", holder, ticks, 0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                  [], [], [], [], [], list(events))
+                  hands, [], [], [], [], list(events))
 
 
 def reply(granted: bool, reason: str, holder: str = "") -> ControlReply:
@@ -38,6 +43,8 @@ class Client:
 
     identity = "kb"
     keys = Keys("robot")
+    effectors = ["left_hand", "right_hand"]
+    holds_its_lease = OperatorClient.holds_its_lease
 
     def __init__(self) -> None:
         self.feed: deque[Status] = deque()
@@ -78,9 +85,10 @@ def held(client: Client, keeper: LeaseKeeper, ticks: int = 1000, seq: int = 50) 
 
 
 @pytest.mark.parametrize("event, cause", [
-    ("lease of kb expired: no command for 2.0 s", LossCause.IDLE_TIMEOUT),
-    ("operator kb lost: lease released, targets frozen", LossCause.CONNECTION_LOST),
-    ("lease released by kb", LossCause.RELEASED),
+    ("lease: kb lost left_hand, right_hand (no command for 2.0 s)", LossCause.IDLE_TIMEOUT),
+    ("lease: kb lost left_hand, right_hand (liveliness token gone)", LossCause.CONNECTION_LOST),
+    ("lease: kb lost left_hand, right_hand (preempted by supervisor boss)", LossCause.TAKEN),
+    ("lease: kb released left_hand, right_hand", LossCause.RELEASED),
 ])
 def test_the_robot_words_of_a_loss_name_its_cause_and_the_lease_is_asked_for_at_once(client, event, cause, caplog):
     caplog.set_level(logging.INFO)
@@ -105,7 +113,7 @@ def test_words_about_another_operator_whose_name_contains_ours_are_not_ours(clie
     keeper = keeper_of(client)
     held(client, keeper)
     client.answers.append(None)
-    client.feed.append(status(GRANT_STAMP + 3.0, "", 2500, 60, ("lease of kb-2 expired: no command for 2.0 s",)))
+    client.feed.append(status(GRANT_STAMP + 3.0, "", 2500, 60, ("lease: kb-2 lost left_hand (no command for 2.0 s)",)))
     keeper.update()
     assert keeper.loss.cause is LossCause.ENDED
 
