@@ -68,7 +68,7 @@ def choose_input(spec: str) -> InputChoice:
         try:
             return InputChoice("replay", recording=load_recording(path))
         except FileNotFoundError:
-            raise ValueError(f"no session file {path!r}") from None
+            raise usage.UsageError(f"no session file {path!r}") from None
         except (RecordingError, OSError) as error:
             raise usage.UsageError(str(error)) from None
     if spec == "keyboard":
