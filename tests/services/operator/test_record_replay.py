@@ -1,9 +1,9 @@
 """Record and replay: a scenario operator's session recorded over Zenoh (robot service, kinematic
 adapter, ``seiko operator --record``), replayed offline by ``seiko retarget SESSION.jsonl``,
-reproduces the references the robot sent live within 1 mm wherever the robot had come to rest;
-replayed live by ``seiko operator --input replay:SESSION.jsonl`` on a fresh robot, it sends what
-was recorded and the robot's references are those of the offline replay (hence of the first live
-run) within 1 mm at rest again.
+reproduces the robot's live references — the effector positions it reported for them — within
+1 mm wherever the robot had come to rest; replayed live by ``seiko operator --input
+replay:SESSION.jsonl`` on a fresh robot, it sends what was recorded and the robot's references
+are those of the offline replay (hence of the first live run) within 1 mm at rest again.
 
 Where it moves, a replay is as far from the live run as the live commands were late: a replay
 applies each command at the time it was recorded, the live robot at the tick it arrived in
@@ -24,7 +24,7 @@ import zenoh
 from harness import Stack
 
 from seiko.preset import Preset
-from seiko.protocol import EffectorCommand, Reference
+from seiko.protocol import EffectorCommand, Status
 from seiko.recording import EffectorsMessage, load_recording
 from seiko.replay import ReplayTiming
 
@@ -54,7 +54,7 @@ contact = "left_hand"
 action = "enable"
 """
 # Where the robot is at rest, before each next command and at the end (s of robot time): the
-# latest live reference in each window is compared, at its own tick (a busy machine drops some).
+# latest status in each window is compared, at its own tick (a busy machine may drop some).
 AT_REST = ((2.1, 2.45), (4.1, 4.45), (6.5, 6.95), (9.0, 9.45))
 RATE = 500.0
 
@@ -66,30 +66,32 @@ def effector_positions(robot, preset: Preset, q: np.ndarray) -> np.ndarray:
     return np.array([data.oMf[robot.frame_id(e.frame)].translation for e in preset.effectors])
 
 
-class References:
-    """Every reference of a run, by the tick that made it (its ``seq``). Buffered on Zenoh's side
-    (no Python per message while the run goes) and decoded when asked: a starved test process
-    then misses none, where a callback would make the robot's publisher drop them."""
+class Statuses:
+    """Every status of a run, by the robot's tick it reports: its effector positions are those of
+    the reference of that tick. Statuses rather than the references themselves: 25 times fewer
+    and smaller, so that a test process a busy machine starves for a moment still gets them
+    (the robot's publisher drops what a congested subscriber cannot take); buffered on Zenoh's
+    side, decoded when asked."""
 
     def __init__(self, session: zenoh.Session, key: str) -> None:
-        self.subscriber = session.declare_subscriber(key, zenoh.handlers.RingChannel(60_000))
-        self.by_tick: dict[int, Reference] = {}
+        self.subscriber = session.declare_subscriber(key, zenoh.handlers.RingChannel(10_000))
+        self.by_tick: dict[int, Status] = {}
 
-    def received(self) -> dict[int, Reference]:
+    def received(self) -> dict[int, Status]:
         while (sample := self.subscriber.try_recv()) is not None:
-            reference = Reference.decode(sample.payload.to_bytes())
-            self.by_tick[reference.header.seq] = reference
+            status = Status.decode(sample.payload.to_bytes())
+            self.by_tick[status.ticks] = status
         return self.by_tick
 
 
-def live_run(stack: Stack, scenario_input: str, name: str, record: Path) -> tuple[References, Path]:
+def live_run(stack: Stack, scenario_input: str, name: str, record: Path) -> tuple[Statuses, Path]:
     """Robot and kinematic adapter, then one operator process recording its session."""
     stack.robot()
     stack.adapter()
     observer = stack.client("observer")
     stack.wait_ready(observer, timeout=120.0)
-    references = References(stack.session(), stack.keys.reference)
-    assert stack.wait_until(references.received, 60.0), "no reference reaches the test"
+    statuses = Statuses(stack.session(), stack.keys.status)
+    assert stack.wait_until(statuses.received, 60.0), "no status reaches the test"
     operator = stack.Process.seiko(
         ["operator", "--input", scenario_input, "--name", name, "--exit-at-end", "--record", str(record),
          "--connect", stack.endpoint],
@@ -97,31 +99,32 @@ def live_run(stack: Stack, scenario_input: str, name: str, record: Path) -> tupl
     )
     stack.processes.append(operator)
     assert operator.popen.wait(timeout=300) == 0, operator.log()
-    # The references up to the end reach this process before the robot stops.
+    # Everything up to the end reaches this process before the robot stops.
     end = load_recording(record).header.robot_ticks + AT_REST[-1][1] * RATE
-    assert stack.wait_until(lambda: max(references.received()) >= end, 60.0)
-    for process in stack.processes:  # the machine to the replay: the run is in the references
+    assert stack.wait_until(lambda: max(statuses.received()) >= end, 60.0)
+    for process in stack.processes:  # the machine to the replay: the run is in the statuses
         process.stop()
-    return references, record
+    return statuses, record
 
 
-def live_at_rest(references: References, origin: int) -> list[tuple[int, np.ndarray]]:
-    """The latest live reference in each ``AT_REST`` window (robot time since ``origin``): its
-    row in a replay's log (row k is after step k + 1) and its configuration."""
-    by_tick = references.received()
+def live_at_rest(statuses: Statuses, origin: int, preset: Preset) -> list[tuple[int, np.ndarray]]:
+    """The latest status in each ``AT_REST`` window (robot time since ``origin``): its row in a
+    replay's log (row k is after step k + 1) and the effector positions it reports (in the
+    preset's order)."""
+    by_tick = statuses.received()
     found = []
     for start, end in AT_REST:
         inside = [tick for tick in by_tick if origin + start * RATE <= tick <= origin + end * RATE]
-        assert inside, f"no live reference between t = {start} and {end} s"
-        found.append((max(inside) - origin - 1, by_tick[max(inside)].q))
+        assert inside, f"no status between t = {start} and {end} s"
+        reported = {e.name: e.position for e in by_tick[max(inside)].effectors}
+        found.append((max(inside) - origin - 1, np.array([reported[e.name] for e in preset.effectors])))
     return found
 
 
 def error_to_replay(live: list[tuple[int, np.ndarray]], replay: dict, robot, preset: Preset) -> np.ndarray:
     """How far (m) each effector is from the replay's, at each rest point: (rest point, effector)."""
     return np.array([
-        np.linalg.norm(effector_positions(robot, preset, q) - effector_positions(robot, preset, replay["q"][k]), axis=1)
-        for k, q in live
+        np.linalg.norm(positions - effector_positions(robot, preset, replay["q"][k]), axis=1) for k, positions in live
     ])
 
 
@@ -144,14 +147,14 @@ def _same(a: tuple[EffectorCommand, ...], b: tuple[EffectorCommand, ...]) -> boo
 def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_rest(stack, tmp_path, talos_preset, talos_robot):
     scenario = tmp_path / "session.toml"
     scenario.write_text(SCENARIO)
-    references, session = live_run(stack, f"scenario:{scenario}", "recorder", tmp_path / "session.jsonl")
+    statuses, session = live_run(stack, f"scenario:{scenario}", "recorder", tmp_path / "session.jsonl")
     recording = load_recording(session)
     header = recording.header
     assert (header.preset, header.rate_hz, header.operator, header.clock) == ("talos", RATE, "recorder", "robot")
     assert header.robot_ticks is not None and recording.duration > 9.0
     kinds = {type(m).__name__ for m in recording.messages}
     assert kinds == {"EffectorsMessage", "BaseWrenchMessage", "ContactMessage"}, kinds
-    live = live_at_rest(references, header.robot_ticks)
+    live = live_at_rest(statuses, header.robot_ticks, talos_preset)
 
     # Offline, through the command line.
     log = tmp_path / "replay.npz"
@@ -163,8 +166,8 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
     assert replay["t"][[k for k, _ in live]] == pytest.approx([(k + 1) / RATE for k, _ in live], abs=1e-9)
     error = error_to_replay(live, replay, talos_robot, talos_preset)
     assert error.max() < 1e-3, f"offline replay vs live, mm:\n{np.round(error * 1e3, 3)}"
-    hand = [effector_positions(talos_robot, talos_preset, q)[3] for _, q in live[:2]]
-    assert np.linalg.norm(hand[1] - hand[0]) > 0.1, "the right hand moved between two rest points"
+    right = [e.name for e in talos_preset.effectors].index("right_hand")
+    assert np.linalg.norm(live[1][1][right] - live[0][1][right]) > 0.1, "the right hand moved between two rest points"
 
     # Live again, on a fresh robot: the replay input, recording what it sends.
     (tmp_path / "second").mkdir()
@@ -173,7 +176,7 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
         replayed, again = live_run(second, f"replay:{session}", "replayer", tmp_path / "again.jsonl")
         rerecorded = load_recording(again)
         assert rerecorded.header.input == f"replay:{session}" and rerecorded.header.clock == "robot"
-        live_again = live_at_rest(replayed, rerecorded.header.robot_ticks)
+        live_again = live_at_rest(replayed, rerecorded.header.robot_ticks, talos_preset)
     finally:
         second.close()
     error = error_to_replay(live_again, replay, talos_robot, talos_preset)
