@@ -300,13 +300,15 @@ def test_garbage_joint_states_zero_quaternions_and_malformed_control_requests_ge
 @pytest.fixture(scope="module")
 def shared_stack(tmp_path_factory):
     stack = Stack(tmp_path_factory.mktemp("hostile"))
-    stack.robot()
-    client = stack.client("alice")
-    stack.wait_ready(client)
-    assert stack.wait_until(lambda: robot_time(client) > 2.5, timeout=60)  # past the start-up fade-in
-    stack.references = stack.recorder()
-    yield stack, client
-    stack.close()
+    try:  # a setup that fails (a robot slow to come up) must not leave its processes running
+        stack.robot()
+        client = stack.client("alice")
+        stack.wait_ready(client)
+        assert stack.wait_until(lambda: robot_time(client) > 2.5, timeout=60)  # past the start-up fade-in
+        stack.references = stack.recorder()
+        yield stack, client
+    finally:
+        stack.close()
 
 
 ATTACKS = st.one_of(
