@@ -3,6 +3,7 @@ never throttles another's (rate limits per key and holder)."""
 
 from __future__ import annotations
 
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -44,3 +45,27 @@ def test_each_holder_keeps_its_newest_command_and_its_own_rate_limit():
     counts = dict(rejections.drain())
     assert list(counts) == ["cmd/effectors from bob: rate limit (10/s)"] and counts[next(iter(counts))] >= 250
     assert inbox.effector_commands() == []  # drained
+
+
+def test_a_holder_preempted_then_granted_again_is_heard_with_its_new_token_only():
+    granted = time.perf_counter() - 10.0  # the grants are 10 s old: only a command heard now keeps one
+    lease, rejections = Lease(TALOS, idle_timeout=2.0, supervisor_key="key", clock=lambda: granted), Rejections()
+    inbox = Inbox(lease, rejections, set(TALOS))
+    alice = operator(lease, "alice", "left_hand")
+    old = alice.lease
+    lease.liveliness("carol", True)
+    carol = lease.acquire("carol", 0, [], True, "key")
+    lease.release("carol", carol.token)
+    alice.lease = lease.acquire("alice", old, ["left_hand"]).token  # her old token is void: a new one
+    assert alice.lease != old and lease.tokens == {alice.lease}
+    inbox.on_effector_commands(sample(command(alice, "left_hand")))
+    assert [r.header.lease for r in inbox.effector_commands()] == [alice.lease]
+    lease.expire_idle(time.perf_counter() + 1.0)  # heard at its arrival, just now: not expired
+    assert lease.holders() == {"left_hand": "alice"}
+    stale = Sequencer("alice")
+    stale.lease, stale.seq = old, 100
+    inbox.on_effector_commands(sample(command(stale, "left_hand")))
+    inbox.flush()
+    assert inbox.effector_commands() == [] and dict(rejections.drain()) == {"cmd/effectors from alice: wrong lease token": 1}
+    lease.expire_idle(time.perf_counter() + 2.5)  # and silence ends it
+    assert lease.holders() == {}

@@ -3,7 +3,9 @@ per arm): Talos's two hands driven by alice and bob together; neither commands t
 one dies and only its hand freezes; the supervisor takes everything and both freeze.
 
 Every wait is on a condition, with room for a busy machine; motions are checked on the targets
-the robot publishes (``reference``), holders and reasons on ``status``.
+the robot publishes (``reference``), holders and reasons on ``status``. Moments are the robot's
+send stamps (this machine's clock), not positions in the recorder's list: on a busy machine the
+recorder's callback runs seconds behind the robot.
 """
 
 from __future__ import annotations
@@ -71,9 +73,24 @@ def near(client: OperatorClient, name: str, goal, tolerance: float = 0.01) -> bo
     return float(np.linalg.norm(client.latest_status().effector(name).position - goal)) < tolerance
 
 
+def target(reference, name: str) -> np.ndarray:
+    return next(e.target_position for e in reference.effectors if e.name == name)
+
+
 def targets(recorder, name: str, count: int) -> np.ndarray:
-    """The last ``count`` published targets of ``name`` (fewer at the start)."""
-    return np.array([next(e.target_position for e in r.effectors if e.name == name) for _, r in recorder.snapshot()[-count:]])
+    """The last ``count`` targets of ``name`` received (fewer at the start)."""
+    return np.array([target(r, name) for _, r in recorder.snapshot()[-count:]])
+
+
+def published_since(recorder, name: str, since: float) -> np.ndarray:
+    """The targets of ``name`` the robot published from ``since`` (time.time()) on."""
+    return np.array([target(r, name) for _, r in recorder.snapshot() if r.header.stamp >= since]).reshape(-1, 3)
+
+
+def caught_up(recorder, when: float) -> bool:
+    """Whether the recorder has received what the robot published until ``when``."""
+    references = recorder.snapshot()
+    return bool(references) and references[-1][1].header.stamp >= when
 
 
 def spread(recorder, name: str, count: int) -> float:
@@ -162,9 +179,10 @@ def test_two_operators_drive_one_hand_each_and_neither_commands_the_others(stack
         assert rejected(bob, "cmd/contacts from bob: left_hand is held by operator alice")
         reply = ask(stack, bob, ["left_hand"])
         assert not reply.granted and "left_hand held by operator alice" in reply.reason and reply.effectors == ["right_hand"]
-        attempt = len(recorder.snapshot())
-        assert stack.wait_until(lambda: len(recorder.snapshot()) > attempt + 500, 30.0)  # a second of the robot's time
-    left_targets = targets(recorder, "left_hand", len(recorder.snapshot()) - attempt)
+        attempt = time.time()  # bob has been reaching for it since before this
+        assert stack.wait_until(lambda: caught_up(recorder, attempt + 1.0), 60.0)
+    left_targets = published_since(recorder, "left_hand", attempt)
+    assert len(left_targets) > 100  # a second of what the robot published: ~500 at full rate
     assert np.max(np.linalg.norm(left_targets - left_goal, axis=1)) < 5e-3  # alice's goal, never bob's
     assert near(bob, "right_hand", right_goal)
     assert alice.latest_status().effector("left_hand").phase is ContactPhase.DISABLED
@@ -190,18 +208,19 @@ def test_when_one_operator_dies_only_its_hand_freezes(stack, tmp_path):
     recorder = stack.recorder()
     left = status.effector("left_hand")
     seen: list[str] = []
+    # Bob first: a process start is the heaviest moment of the test, alice's stream is spared it.
+    bob = stack.operator(scenario, "bob", "--effectors", "right_hand")
+    assert stack.wait_until(lambda: holders(alice.latest_status())["right_hand"] == "bob", READY), bob.log()
     with Streamer() as streamer:
         acquire(streamer, alice)
         streamer.commands[alice] = circling("left_hand", left.position, left.orientation)
-        bob = stack.operator(scenario, "bob", "--effectors", "right_hand")
-        assert stack.wait_until(lambda: holders(alice.latest_status())["right_hand"] == "bob", 60.0), bob.log()
         assert stack.wait_until(lambda: moving(recorder, "right_hand") and moving(recorder, "left_hand"), 60.0)
         alice.drain_events()  # what follows the kill only
+        killed = time.time()
         bob.stop(signal.SIGKILL)
-        at_death = targets(recorder, "right_hand", 1)[-1]
         assert stack.wait_until(lambda: heard(alice, seen, "lease: operator bob lost right_hand"), 20.0), seen
-        assert stack.wait_until(lambda: at_rest(recorder, "right_hand"), 30.0)
-        rest = targets(recorder, "right_hand", 1)[-1]
+        assert stack.wait_until(lambda: caught_up(recorder, killed + 1.0) and at_rest(recorder, "right_hand"), 60.0)
+        at_death, rest = published_since(recorder, "right_hand", killed)[[0, -1]]
         # Alice never stopped: her hand still follows her circle, her lease intact.
         assert moving(recorder, "left_hand")
         status = alice.latest_status()
@@ -230,7 +249,7 @@ def test_the_supervisor_takes_everything_and_both_hands_freeze(stack, tmp_path):
                                     tmp_path / "carol.log")
         stack.processes.append(carol)
         assert stack.wait_until(lambda: set(holders(alice.latest_status()).values()) == {"carol"}, 60.0), carol.log()
-        taken = {name: targets(recorder, name, 1)[-1] for name in ("left_hand", "right_hand")}
+        taken = time.time()  # after the takeover: the targets were frozen by then
         assert stack.wait_until(lambda: heard(
             alice, seen, "lease: operator alice lost left_hand (preempted by supervisor carol)",
             "lease: operator bob lost right_hand (preempted by supervisor carol)",
@@ -238,9 +257,11 @@ def test_the_supervisor_takes_everything_and_both_hands_freeze(stack, tmp_path):
         # Both keep streaming: refused, and told why.
         assert rejected(alice, "cmd/effectors from alice: not the lease holder (carol); alice lost its lease: "
                                "preempted by supervisor carol")
-        assert stack.wait_until(lambda: at_rest(recorder, "left_hand") and at_rest(recorder, "right_hand"), 30.0)
-        for name, target in taken.items():
-            assert np.linalg.norm(targets(recorder, name, 1)[-1] - target) < 0.04, name
+        assert stack.wait_until(lambda: caught_up(recorder, taken + 1.0) and at_rest(recorder, "left_hand")
+                                and at_rest(recorder, "right_hand"), 60.0)
+        for name in ("left_hand", "right_hand"):  # they came to rest: never went on to alice's or bob's circle
+            since = published_since(recorder, name, taken)
+            assert np.max(np.linalg.norm(since - since[0], axis=1)) < 0.04, name
         refused = ask(stack, alice, ["left_hand"])
         assert not refused.granted and "left_hand held by supervisor carol" in refused.reason
 
