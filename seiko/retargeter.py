@@ -327,6 +327,19 @@ class Retargeter:
         self.switching.set_normal_force_velocity(name, velocity)
         return None
 
+    def set_streamed_rates(
+        self, name: str, linear: np.ndarray, angular: np.ndarray, normal_force_rate: float
+    ) -> list[str]:
+        """An operator command's streamed rates, for the next update: the target's velocity when
+        either part is non-zero, and the push-mode normal force rate when non-zero; returns the
+        reasons of those refused."""
+        reasons = []
+        if np.any(linear) or np.any(angular):
+            reasons.append(self.set_velocity_command(name, linear, angular))
+        if normal_force_rate:
+            reasons.append(self.set_normal_force_velocity(name, normal_force_rate))
+        return [reason for reason in reasons if reason]
+
     # --- the loop -----------------------------------------------------------------------------
 
     def update(self, dt: float, prepare_next: bool = True) -> UpdateResult:

@@ -639,12 +639,9 @@ class RobotService:
         for command in message.commands:
             if command.name not in names:
                 continue
-            reasons = []
-            if np.any(command.linear_velocity) or np.any(command.angular_velocity):
-                reasons.append(self.retargeter.set_velocity_command(command.name, command.linear_velocity, command.angular_velocity))
-            if command.normal_force_rate:
-                reasons.append(self.retargeter.set_normal_force_velocity(command.name, command.normal_force_rate))
-            for reason in filter(None, reasons):
+            for reason in self.retargeter.set_streamed_rates(
+                command.name, command.linear_velocity, command.angular_velocity, command.normal_force_rate
+            ):
                 self.reject(f"cmd/effectors: {reason}")
 
     # --- status ----------------------------------------------------------------------------------
