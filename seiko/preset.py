@@ -23,6 +23,7 @@ from typing import Any, Literal
 from seiko.admittance import AdmittanceParams
 from seiko.environment import Prop, PropError, parse_props
 from seiko.robot import FrameSpec, JointLimitOverride, LimitSpec, ModelError, Robot, package_dirs, resolve_uri
+from seiko.shipped import shipped_names
 from seiko.urdf_composition import UrdfPart, compose_urdf
 
 ContactKind = Literal["plane", "point"]
@@ -225,8 +226,7 @@ def _message(error: Exception) -> str:
 
 def available_presets() -> list[str]:
     """Names of the presets shipped with the package."""
-    folder = resources.files("seiko") / PRESET_DIR
-    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("seiko", PRESET_DIR)
 
 
 def load_preset(name_or_path: str | Path) -> Preset:

@@ -37,13 +37,13 @@ import math
 import re
 import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from seiko.contact import ContactAction
 from seiko.environment import Prop, PropError, finite_numbers, parse_props
+from seiko.shipped import path_or_shipped, shipped_names
 
 
 class ScenarioError(ValueError):
@@ -107,19 +107,15 @@ class Scenario:
 
 def available_scenarios() -> list[str]:
     """Names of the scenarios shipped with the package."""
-    folder = resources.files("seiko") / "scenarios"
-    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("seiko", "scenarios")
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file by path, or a shipped scenario by name (``go2_step``)."""
-    path = Path(name_or_path)
-    if path.exists() or path.suffix == ".toml" or path.parent != Path("."):
-        return path
-    resource = resources.files("seiko") / "scenarios" / f"{name_or_path}.toml"
-    if not resource.is_file():
+    path = path_or_shipped(name_or_path, "seiko", "scenarios")
+    if path is None:
         raise FileNotFoundError(f"no scenario file or shipped scenario {str(name_or_path)!r}; shipped: {available_scenarios()}")
-    return Path(str(resource))
+    return path
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

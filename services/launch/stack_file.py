@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -51,6 +50,7 @@ from seiko.adapters.can.joint_map import JointMapError, load_joint_map
 from seiko.preset import available_presets
 from seiko.protocol import Keys
 from seiko.scenario import Scenario, ScenarioError, load_scenario, scenario_path
+from seiko.shipped import path_or_shipped, shipped_names
 
 BACKENDS = ("mujoco", "kinematic")
 INPUTS = ("scenario:FILE", "keyboard", "gamepad", "none")
@@ -129,19 +129,15 @@ class Stack:
 
 def available_stacks() -> list[str]:
     """Names of the stack files shipped with the package."""
-    folder = resources.files("seiko.services.launch") / "stacks"
-    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("seiko.services.launch", "stacks")
 
 
 def stack_path(name_or_path: str | Path) -> Path:
     """A stack file by path, or a shipped stack by name (``demo``)."""
-    path = Path(name_or_path)
-    if path.exists() or path.suffix == ".toml" or path.parent != Path("."):
-        return path
-    resource = resources.files("seiko.services.launch") / "stacks" / f"{name_or_path}.toml"
-    if not resource.is_file():
+    path = path_or_shipped(name_or_path, "seiko.services.launch", "stacks")
+    if path is None:
         raise StackFileError(f"{name_or_path}: no such stack file or shipped stack (shipped: {', '.join(available_stacks())})")
-    return Path(str(resource))
+    return path
 
 
 def load_stack(name_or_path: str | Path) -> Stack:
