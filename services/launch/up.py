@@ -328,19 +328,28 @@ class Launch:
         return 0 if ok and self.ended is None else 1
 
 
+def figure(value: float | None, spec: str, unit: str = "") -> str:
+    """One figure of a summary; ``n/a`` where the run did not measure it (written as null: JSON has no NaN)."""
+    return "n/a" if value is None else f"{value:{spec}}{unit}"
+
+
+def median_and_p99(pair: list, unit: str, decimals: int) -> str:
+    return f"p50 {figure(pair[0], f'.{decimals}f', ' ' + unit)}   p99 {figure(pair[1], f'.{decimals}f', ' ' + unit)}"
+
+
 def format_summary(robot: dict, adapter: dict) -> str:
     """The robot service's and the adapter's JSON summaries of a run, as a table."""
     worst = robot["worst"]
     rows = [
         ("control steps", f"{robot['ticks']}  (references published: {robot['published']}, overruns: {robot['overruns']})"),
-        ("step time (retargeting)", "p50 {:.0f} us   p99 {:.0f} us".format(*robot["step_time_us"])),
-        ("QP solve time", "p50 {:.0f} us   p99 {:.0f} us".format(*robot["solve_time_us"])),
-        ("end-to-end latency", "p50 {:.2f} ms   p99 {:.2f} ms   ({} commands)".format(*adapter["latency_ms"], adapter["commands_seen"])),
-        ("loop period jitter", f"p99 {robot['period_jitter_p99_us']:.0f} us"),
-        ("worst torque ratio", f"{worst['torque_ratio']:.4f}"),
-        ("worst friction ratio", f"{worst['friction_ratio']:.4f}"),
-        ("worst CoP ratio", f"{worst['cop_ratio']:.4f}"),
-        ("worst base residual", f"{worst['base_residual']:.2e} N"),
+        ("step time (retargeting)", median_and_p99(robot["step_time_us"], "us", 0)),
+        ("QP solve time", median_and_p99(robot["solve_time_us"], "us", 0)),
+        ("end-to-end latency", f"{median_and_p99(adapter['latency_ms'], 'ms', 2)}   ({adapter['commands_seen']} commands)"),
+        ("loop period jitter", f"p99 {figure(robot['period_jitter_p99_us'], '.0f', ' us')}"),
+        ("worst torque ratio", figure(worst["torque_ratio"], ".4f")),
+        ("worst friction ratio", figure(worst["friction_ratio"], ".4f")),
+        ("worst CoP ratio", figure(worst["cop_ratio"], ".4f")),
+        ("worst base residual", figure(worst["base_residual"], ".2e", " N")),
         ("infeasible references", f"{robot['infeasible']}"),
         ("faults", f"{robot['faults']}"),
         ("QP solver fallbacks", f"{robot['solver_fallbacks']}  (solved by the fallback unless also a fault)"),
@@ -348,6 +357,6 @@ def format_summary(robot: dict, adapter: dict) -> str:
     ]
     if "sim" in adapter:
         rows += balance_rows(adapter["sim"]["balance"])
-        rows.append(("physics: CPU cost", f"{adapter['sim']['cpu_per_sim_second']:.2f} s per simulated s"))
+        rows.append(("physics: CPU cost", figure(adapter["sim"]["cpu_per_sim_second"], ".2f", " s per simulated s")))
     width = max(len(name) for name, _ in rows)
     return "\n".join(["summary"] + [f"  {name:<{width}}   {value}" for name, value in rows])

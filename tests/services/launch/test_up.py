@@ -212,3 +212,22 @@ def test_the_keyboard_stack_hands_the_terminal_to_the_operator_until_q(tmp_path)
         for pid in tagged(env):
             subprocess.run(["kill", "-KILL", str(pid)], check=False)
         os.close(master)
+
+
+def test_the_summary_of_a_run_too_short_to_measure_prints_na():
+    """A run stopped before any command arrived has no latency (null in the JSON), and one without
+    plane contacts no CoP ratio: the table says n/a instead of failing on the way out."""
+    from seiko.services.launch.up import format_summary
+    from seiko.services.summary import json_safe
+
+    nan = float("nan")
+    robot = json_safe({
+        "ticks": 12, "published": 12, "overruns": 0, "step_time_us": [410.0, 620.0], "solve_time_us": [nan, nan],
+        "period_jitter_p99_us": 31.0, "infeasible": 0, "faults": 0, "solver_fallbacks": 0,
+        "worst": {"torque_ratio": 0.5, "friction_ratio": 0.25, "cop_ratio": nan, "base_residual": 1e-9},
+    })
+    adapter = json_safe({"latency_ms": [nan, nan], "commands_seen": 0, "watchdog_trips": 0})
+    table = format_summary(robot, adapter)
+    assert "p50 n/a   p99 n/a   (0 commands)" in table
+    assert "p50 410 us   p99 620 us" in table
+    assert re.search(r"worst CoP ratio\s+n/a", table) and re.search(r"worst torque ratio\s+0.5000", table), table

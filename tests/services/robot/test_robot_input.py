@@ -65,18 +65,25 @@ def hand_command(position, orientation) -> EffectorCommand:
 
 
 def moves_the_hand(stack: Stack, client: OperatorClient, seconds: float = 1.0, offset=(0.0, 0.0, 0.05)) -> bool:
-    """Acquire, command the left hand 5 cm away: does it move 1 cm within ``seconds`` of robot time?"""
+    """Acquire, command the left hand 5 cm away: does it move 1 cm within ``seconds`` of robot
+    time from the first status that shows the robot running on the commands? (Before that, the
+    commands are still on their way: a starved test process, not the robot.)"""
     if not client.acquire(timeout=5.0):
         return False
     status = client.latest_status()
     start = status.effector("left_hand")
     command = [hand_command(start.position + np.asarray(offset), start.orientation)]
-    began = robot_time(client)
+    began = None
 
     def moved() -> bool:
+        nonlocal began
         client.send_effectors(command)
         now = client.latest_status()
-        return np.linalg.norm(now.effector("left_hand").position - start.position) > 0.01 or robot_time(client) - began > seconds
+        if began is None and now.state == "running":
+            began = robot_time(client)
+        return np.linalg.norm(now.effector("left_hand").position - start.position) > 0.01 or (
+            began is not None and robot_time(client) - began > seconds
+        )
 
     stack.wait_until(moved, timeout=30.0, period=0.01)
     ok = np.linalg.norm(client.latest_status().effector("left_hand").position - start.position) > 0.01
