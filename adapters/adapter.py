@@ -37,7 +37,7 @@ import numpy as np
 import zenoh
 
 from seiko.protocol import JointState, Keys, Kind, ProtocolError, Reference, Sequencer, Wrench, WrenchFrame
-from seiko.rate_loop import RateLoop, percentiles, realtime_priority
+from seiko.rate_loop import SPIN, RateLoop, percentiles, realtime_priority
 
 log = logging.getLogger("seiko.adapter")
 
@@ -87,6 +87,7 @@ class AdapterConfig:
     # (50): a simulated robot starved by the machine's other work would fall for the scheduler,
     # and drives left without fresh commands go to damping.
     realtime_priority: int = 40
+    spin: float = SPIN  # s of busy-wait before each tick (seiko.rate_loop): less jitter for CPU
 
 
 class AdapterNode:
@@ -256,7 +257,7 @@ class AdapterNode:
     def run(self, stop: threading.Event) -> dict:
         if self.config.realtime_priority and not self.config.lockstep:
             realtime_priority(self.config.realtime_priority, "adapter loop")
-        loop = RateLoop(self.config.rate)
+        loop = RateLoop(self.config.rate, spin=self.config.spin)
         dt = 1.0 / self.config.rate
         waited = 0
         log.info("waiting for references on %s (from seiko robot)", self.keys.reference)

@@ -28,6 +28,7 @@ from seiko.protocol import Keys
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
 from seiko.services import usage
+from seiko.services.loop_arguments import add_loop_arguments
 
 log = logging.getLogger("seiko.adapter")
 
@@ -42,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, default=500.0, help="reference loop rate, Hz (default: 500)")
     parser.add_argument("--watchdog", type=float, default=0.1, help="s without a reference before holding")
     parser.add_argument("--name", default="can", help="adapter identity (default: can)")
+    add_loop_arguments(parser, AdapterConfig.realtime_priority, below="the robot service's")
     parser.add_argument("--enable-timeout", type=float, default=5.0, help="s to wait for every drive to enable")
     parser.add_argument("--driver-rate", type=float, help="CAN exchange rate, Hz (default: the map's)")
     parser.add_argument("--reply-timeout", type=float, help="s without a reply before a joint faults (default: the map's)")
@@ -86,7 +88,8 @@ def run_can(args: argparse.Namespace) -> int:
             session, Keys(args.robot_id), backend,
             robot.model.lowerPositionLimit[robot.nq_base :], robot.model.upperPositionLimit[robot.nq_base :],
             robot.model.velocityLimit[robot.nv_base :],
-            AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name),
+            AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name,
+                          realtime_priority=args.priority, spin=args.spin_us * 1e-6),
         )
         summary = node.run(stop)
         summary["driver"] = driver.status().as_dict()

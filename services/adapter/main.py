@@ -17,6 +17,7 @@ from seiko.services import session as zsession
 from seiko.services import summary as summaries
 from seiko.services import usage
 from seiko.services.adapter import can_adapter
+from seiko.services.loop_arguments import add_loop_arguments
 
 log = logging.getLogger("seiko.adapter")
 
@@ -42,9 +43,7 @@ def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lockstep", action="store_true",
                         help="step the simulation once per reference, with the robot service in lock-step "
                              "(seiko robot --lockstep), instead of in real time")
-    parser.add_argument("--priority", type=int, default=AdapterConfig.realtime_priority, metavar="P",
-                        help="SCHED_FIFO priority of the loop, 1..99, where permitted (0: normal scheduling; "
-                             f"default: {AdapterConfig.realtime_priority}, below the robot service's)")
+    add_loop_arguments(parser, AdapterConfig.realtime_priority, below="the robot service's")
     parser.add_argument("--name", default="sim", help="adapter identity (default: sim)")
     parser.add_argument("--summary", metavar="FILE", help="write a JSON run summary here on exit")
     zsession.add_arguments(parser, robot_side=False)
@@ -80,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
         model.upperPositionLimit[robot.nq_base :],
         model.velocityLimit[robot.nv_base :],
         AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name, lockstep=args.lockstep,
-                      realtime_priority=args.priority),
+                      realtime_priority=args.priority, spin=args.spin_us * 1e-6),
     )
     try:
         summary = node.run(stop)

@@ -56,12 +56,13 @@ from seiko.protocol import (
     WrenchFrame,
     encode_info,
 )
-from seiko.rate_loop import PhaseAligner, RateLoop, percentiles, realtime_priority
+from seiko.rate_loop import SPIN, PhaseAligner, RateLoop, percentiles, realtime_priority
 from seiko.retargeter import Retargeter
 from seiko.robot import Robot
 from seiko.services import session as zsession
 from seiko.services import summary as summaries
 from seiko.services import usage
+from seiko.services.loop_arguments import add_loop_arguments
 from seiko.services.robot.inbox import Inbox, Received
 from seiko.services.robot.lease import Lease
 from seiko.services.robot.rejections import Rejections
@@ -103,7 +104,9 @@ class RobotConfig:
     # preempts everything else the machine runs, its own Zenoh threads included. Needs
     # CAP_SYS_NICE (root, or `setcap cap_sys_nice+ep`, or a systemd unit's CPUSchedulingPolicy).
     realtime_priority: int = 50
-
+    # s before each tick the loop busy-waits instead of sleeping (seiko.rate_loop): less jitter
+    # for CPU; 0 on a machine whose cores are shared with other work.
+    spin: float = SPIN
 
 class RobotService:
     def __init__(
@@ -147,7 +150,7 @@ class RobotService:
         self.solve_times: deque[float] = deque(maxlen=200_000)
         self.worst = WorstMargins()
         self.infeasible = 0
-        self.loop = RateLoop(config.rate)
+        self.loop = RateLoop(config.rate, spin=config.spin)
         self.aligner = PhaseAligner(1.0 / config.rate)
         # Change-only log lines: a loop at 500 Hz must not log per tick.
         self.watch_phases = ContactPhases()
@@ -284,7 +287,7 @@ class RobotService:
             self.inbox.joint_state_arrived.set()  # answer the state SEIKO started from: the simulator waits for it
         dt = 1.0 / self.config.rate
         status_every = max(1, int(round(self.config.rate / self.config.status_rate)))
-        self.loop = RateLoop(self.config.rate)
+        self.loop = RateLoop(self.config.rate, spin=self.config.spin)
         log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
         while not stop.is_set():
             self.log_loop_changes(time.perf_counter())
@@ -740,9 +743,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-admittance", action="store_true", help="ignore measured wrenches on free effectors")
     parser.add_argument("--no-phase-alignment", action="store_true",
                         help="keep the tick phase fixed instead of aligning it to the operator's commands")
-    parser.add_argument("--priority", type=int, default=50, metavar="P",
-                        help="SCHED_FIFO priority of the control loop, 1..99, where permitted (0: normal scheduling; "
-                             "default: 50)")
+    add_loop_arguments(parser, RobotConfig.realtime_priority)
     parser.add_argument("--lockstep", action="store_true",
                         help="tick once per joint state from a simulator in lock-step (seiko adapter sim --lockstep) "
                              "instead of by the clock: simulations then measure balance, not the scheduler")
@@ -755,7 +756,7 @@ def main(args: argparse.Namespace) -> int:
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
         solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
         align_to_commands=not args.no_phase_alignment, lockstep=args.lockstep, realtime_priority=args.priority,
-        supervisor_key=args.supervisor_key,
+        supervisor_key=args.supervisor_key, spin=args.spin_us * 1e-6,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 
 from seiko.rate_loop import PhaseAligner, RateLoop
 
@@ -62,3 +63,12 @@ def test_wait_polls_while_it_sleeps():
     loop.wait(poll=lambda: calls.append(time.perf_counter()), poll_every=0.001)
     loop.wait(poll=lambda: calls.append(time.perf_counter()), poll_every=0.001)
     assert len(calls) >= 5  # about every millisecond of a 10 ms period
+
+
+def test_without_spin_the_loop_sleeps_to_its_deadline_and_never_starts_a_tick_early():
+    loop = RateLoop(500, spin=0.0)
+    for _ in range(20):
+        deadline = loop._deadline
+        assert loop.wait() >= deadline
+    with pytest.raises(ValueError, match="spin"):
+        RateLoop(500, spin=PERIOD)

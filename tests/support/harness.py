@@ -29,6 +29,10 @@ from seiko.services.launch.local_stack import free_port
 from seiko.services.operator.client import OperatorClient
 from seiko.services.session import zenoh_config
 
+# The robot and the adapter sleep up to their deadline instead of spinning the last 0.3 ms of
+# each tick: no test here measures their jitter, and two workers' stacks share two cores.
+NO_SPIN = ("--spin-us", "0")
+
 
 def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
     """Poll ``predicate`` until it is true or ``timeout`` s passed; returns its last value."""
@@ -90,7 +94,8 @@ class Stack:
 
     def robot(self, *extra: str, name: str = "robot", preset: str = "talos") -> Process:
         process = Process.seiko(
-            ["robot", "--preset", preset, "--listen", self.endpoint, "--summary", str(self.tmp / f"{name}.json"), *extra],
+            ["robot", "--preset", preset, "--listen", self.endpoint, "--summary", str(self.tmp / f"{name}.json"),
+             *NO_SPIN, *extra],
             self.tmp / f"{name}.log",
         )
         self.processes.append(process)
@@ -99,7 +104,7 @@ class Stack:
     def adapter(self) -> Process:
         process = Process.seiko(
             ["adapter", "sim", "--preset", "talos", "--rate", "500", "--connect", self.endpoint,
-             "--summary", str(self.tmp / "adapter.json")],
+             "--summary", str(self.tmp / "adapter.json"), *NO_SPIN],
             self.tmp / "adapter.log",
         )
         self.processes.append(process)
