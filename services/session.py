@@ -25,6 +25,7 @@ from pathlib import Path
 
 import zenoh
 
+from seiko.protocol import Keys
 from seiko.services.usage import UsageError, port_in_use
 
 log = logging.getLogger(__name__)
@@ -99,10 +100,19 @@ def zenoh_config(
     }
 
 
+def robot_id(text: str) -> str:
+    """``--robot-id``: one plain key chunk, checked where it is typed (argparse's one clean line)."""
+    try:
+        Keys(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return text
+
+
 def add_arguments(parser: argparse.ArgumentParser, robot_side: bool = False) -> None:
     """``--zenoh-config``, ``--connect``, ``--listen`` and ``--robot-id``."""
     group = parser.add_argument_group("network")
-    group.add_argument("--robot-id", default="robot", help="key prefix seiko/<robot-id>/ (default: robot)")
+    group.add_argument("--robot-id", default="robot", type=robot_id, help="key prefix seiko/<robot-id>/ (default: robot)")
     group.add_argument("--zenoh-config", metavar="FILE", help="a Zenoh JSON5 configuration file")
     group.add_argument(
         "--connect", action="append", metavar="ENDPOINT",

@@ -120,6 +120,15 @@ def test_the_monitors_viewer_port_in_use_is_said_so(busy_port, nowhere):
     assert_one_line(done, "monitor", f"port 127.0.0.1:{busy_port} is already in use")
 
 
+@pytest.mark.parametrize("command", [["robot"], ["operator"], ["adapter", "sim"], ["monitor"]])
+def test_a_robot_id_that_is_not_a_key_chunk_is_an_argument_error(command, nowhere):
+    """Caught where it is typed, as argparse reports a bad argument: its usage, then one line."""
+    done = seiko(*command, "--robot-id", "lab/talos", "--connect", nowhere)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"seiko {' '.join(command)}: error: argument --robot-id: robot id 'lab/talos'"), last
+
+
 def test_an_endpoint_zenoh_cannot_parse_is_quoted():
     assert_one_line(seiko("operator", "--connect", "127.0.0.1:7447"), "operator", "127.0.0.1:7447")
 
