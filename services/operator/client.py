@@ -218,12 +218,12 @@ class OperatorClient:
         self.sequencer.lease = 0
         self.effectors = []
 
-    def acquire(self, timeout: float = 10.0) -> bool:
-        """Ask for the lease of this client's effectors until granted or ``timeout``; logs why
-        it is refused."""
+    def acquire(self, timeout: float = 10.0, stop: threading.Event | None = None) -> bool:
+        """Ask for the lease of this client's effectors until granted, ``timeout`` or ``stop``
+        (Ctrl-C); logs why it is refused."""
         deadline = time.monotonic() + timeout
         last_reason = None
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
             answer = self.ask_control(ControlAction.ACQUIRE)
             reply = answer.wait()
             if reply is not None and reply.granted:
@@ -234,7 +234,10 @@ class OperatorClient:
             if reason != last_reason:
                 log.warning("lease refused: %s", reason)
                 last_reason = reason
-            time.sleep(0.2)
+            if stop is not None:
+                stop.wait(0.2)
+            else:
+                time.sleep(0.2)
         return False
 
     def no_answer(self) -> str:

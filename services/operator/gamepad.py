@@ -200,9 +200,9 @@ def gamepad_input(client: OperatorClient, status: Status, controller: PygameCont
 
 def run_gamepad(client: OperatorClient, rate: float, stop: threading.Event, controller: PygameController | None = None) -> int:
     """Acquire the lease and drive the robot with a controller until ``stop``, then release."""
-    status = start(client)
+    status = start(client, stop)
     if status is None:
-        return 1
+        return 0 if stop.is_set() else 1
     try:
         return run(client, gamepad_input(client, status, controller), rate, stop)
     finally:

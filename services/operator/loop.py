@@ -51,11 +51,14 @@ class WallClock:
         return now - self._origin
 
 
-def start(client: OperatorClient, timeout: float = 10.0) -> Status | None:
-    """Acquire the lease (until ``timeout``) and wait for the robot's status; None, said in the
-    log, when either does not come."""
-    if not client.acquire(timeout=timeout):
-        log.error("could not acquire the lease of %s", client.keys.prefix)
+def start(client: OperatorClient, stop: threading.Event, timeout: float = 10.0) -> Status | None:
+    """Acquire the lease (until ``timeout``, or ``stop``: Ctrl-C) and wait for the robot's
+    status; None, said in the log, when either does not come."""
+    if not client.acquire(timeout=timeout, stop=stop):
+        if stop.is_set():
+            log.info("stopped while waiting for the lease of %s", client.keys.prefix)
+        else:
+            log.error("could not acquire the lease of %s", client.keys.prefix)
         return None
     status = client.wait_for_status(3.0)
     if status is None:

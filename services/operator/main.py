@@ -149,9 +149,9 @@ def main(args: argparse.Namespace) -> int:
                             endpoints=json.loads(config.get_json("connect/endpoints")))
     recorder = None
     try:
-        status = start(client)
+        status = start(client, stop)
         if status is None:
-            return 1
+            return 0 if stop.is_set() else 1  # stopped by Ctrl-C or SIGTERM: what was asked
         kind = clock_kind(choice, args)
         clock, ticks = start_clock(kind, client)
         if args.record:

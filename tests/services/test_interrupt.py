@@ -91,3 +91,18 @@ def test_ctrl_c_while_a_command_loads_ends_it_without_a_traceback(command, tmp_p
     assert code in (0, 130), process.log()
     if code == 0:  # it had started: it stopped as after any Ctrl-C, summary written
         strict_json(tmp_path / "summary.json")
+
+
+def test_ctrl_c_while_the_operator_waits_for_its_first_lease_stops_it_at_once(tmp_path: Path):
+    """No robot there: the operator keeps asking for the lease (10 s); Ctrl-C ends the wait, not
+    the timeout — exit code 0, said in its log."""
+    process = Process.seiko(
+        ["operator", "--input", "scenario:talos_reach_contact_lift", "--connect", f"tcp/127.0.0.1:{free_port()}"],
+        tmp_path / "operator.log",
+    )
+    try:
+        assert wait_until(lambda: "lease refused" in process.log() or not process.alive(), STARTUP), process.log()
+    finally:
+        code = interrupt(process)
+    assert code == 0, process.log()
+    assert "stopped while waiting for the lease" in process.log() and "could not acquire" not in process.log()

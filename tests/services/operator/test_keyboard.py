@@ -124,7 +124,7 @@ def test_a_stalled_keyboard_operator_gets_its_lease_back_and_its_keys_move_the_r
     observer = stack.client("observer")
     stack.wait_ready(observer)
     client = stack.client("kb")
-    status = start(client, timeout=30.0)
+    status = start(client, threading.Event(), timeout=30.0)
     assert status is not None
     ui = KeyboardInput(client, [e.name for e in status.effectors])
     source, keeper, stop = Stalling(ui), LeaseKeeper(client), threading.Event()
