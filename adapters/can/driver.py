@@ -90,10 +90,10 @@ class JointMode(str, enum.Enum):
 
 
 @dataclass(frozen=True)
-class JointState:
-    """Latest measured joint state (joint side). ``stamps`` are the frames'
-    python-can timestamps (s, ``time.time()`` base on most interfaces), NaN until
-    a joint has reported."""
+class JointFeedback:
+    """The drives' latest feedback, per joint, joint side (the adapter publishes it as the wire's
+    ``JointState``). ``stamps`` are the frames' python-can timestamps (s, ``time.time()`` base on
+    most interfaces), NaN until a joint has reported."""
 
     names: tuple[str, ...]
     positions: np.ndarray
@@ -360,10 +360,10 @@ class CanJointDriver:
         with self._cmd_lock:
             self._cmd = cmd
 
-    def state(self) -> JointState:
+    def state(self) -> JointFeedback:
         """A copy of the latest measured joint state."""
         with self._lock:
-            return JointState(
+            return JointFeedback(
                 names=self.joint_names,
                 positions=np.array([j.q for j in self._joints]),
                 velocities=np.array([j.qd for j in self._joints]),
