@@ -188,19 +188,18 @@ class StepLog:
             self.event("INFEASIBLE: " + report.summary())
         self.worst.add(report)
         reference = retargeter.reference()
-        arrays["t"][k] = reference.time - self.origin
+        arrays["t"][k] = retargeter.time - self.origin
         arrays["q"][k] = reference.q
         arrays["tau"][k] = reference.tau
         arrays["base_wrench"][k] = reference.base_wrench
         for name in retargeter.effector_names:
-            effector = retargeter.seiko.effectors[name]
-            arrays[f"wrench__{name}"][k] = reference.wrenches[name]
+            effector, sent = retargeter.seiko.effectors[name], reference.effector(name)
+            arrays[f"wrench__{name}"][k] = sent.wrench
             arrays[f"enabled__{name}"][k] = effector.enabled
             if effector.enabled:
                 arrays[f"normal__{name}"][k] = effector.support_pose()[2][:, 2]
-            position, rotation = reference.targets[name]
-            arrays[f"target__{name}"][k, :3] = position
-            arrays[f"target__{name}"][k, 3:] = pin.Quaternion(rotation).coeffs()
+            arrays[f"target__{name}"][k, :3] = sent.target_position
+            arrays[f"target__{name}"][k, 3:] = sent.target_orientation
         self.k += 1
 
     def finish(self, commanded: dict[str, np.ndarray]) -> RunLog:

@@ -377,6 +377,12 @@ class Reference:
     effectors: list[EffectorReference]
     base_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
+    def effector(self, name: str) -> EffectorReference:
+        for e in self.effectors:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
     SCHEMA = Schema(
         Field("command_seq", U64),
         Field("command_stamp", F64),

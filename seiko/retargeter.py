@@ -39,6 +39,7 @@ from seiko.filters import (
 )
 from seiko.filters.pose_command import IDENTITY, ZERO
 from seiko.preset import Preset, PresetError
+from seiko.protocol import EffectorReference, Header, Kind, Reference
 from seiko.robot import Robot
 from seiko.seiko_qp import SeikoQP, StepTimings
 from seiko.solvers import DEFAULT_SOLVER, QPSolver
@@ -83,26 +84,6 @@ class StateSnapshot:
     q: np.ndarray
     tau: np.ndarray
     wrenches: dict[str, np.ndarray]
-
-
-@dataclass
-class Reference:
-    """A snapshot of the whole-body reference after an update.
-
-    ``wrenches``: planes local ``[f; τ]`` (6), points the world force (3); zero when disabled.
-    ``targets``: the filtered effector targets, ``(position, rotation)`` in the world.
-    ``base_wrench``: the known external wrench on the base the equilibrium holds (world).
-    """
-
-    time: float
-    q: np.ndarray
-    v: np.ndarray
-    tau: np.ndarray
-    joint_positions_ahead: np.ndarray
-    wrenches: dict[str, np.ndarray]
-    phases: dict[str, ContactPhase]
-    targets: dict[str, tuple[np.ndarray, np.ndarray]]
-    base_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
 
 def _params(cls: type, values: dict, where: str):
@@ -510,24 +491,28 @@ class Retargeter:
     def phase(self, name: str) -> ContactPhase:
         return self.switching.phase(name)
 
-    def reference(self) -> Reference:
+    def reference(self, header: Header | None = None, command_seq: int = 0, command_stamp: float = 0.0) -> Reference:
+        """The whole-body reference now, as the robot service publishes it: ``header`` (default: an
+        unsent one, seq 0, stamped with this retargeter's ``time``) and the newest operator
+        command applied (``command_seq``, ``command_stamp``). Per effector: its phase, its wrench
+        (planes local ``[f; τ]``, points the world force; zeros when disabled), the filtered
+        target and the contact frame (a plane's target frame, a point's frame ``C``)."""
         seiko = self.seiko
-        wrenches = {}
+        effectors = []
         for name, effector in seiko.effectors.items():
             if effector.enabled:
-                wrenches[name] = effector.wrench.copy() if effector.is_plane else effector.world_force()
+                wrench = effector.wrench.copy() if effector.is_plane else effector.world_force()
             else:
-                wrenches[name] = np.zeros(effector.size)
+                wrench = np.zeros(effector.size)
+            contact_frame = effector.target_rotation if effector.is_plane else effector.contact_rotation
+            effectors.append(EffectorReference(
+                name, self.switching.phase(name), wrench, effector.target_position.copy(),
+                pin.Quaternion(effector.target_rotation).coeffs(), pin.Quaternion(contact_frame).coeffs(),
+            ))
         return Reference(
-            time=self.time,
-            q=seiko.q.copy(),
-            v=seiko.v.copy(),
-            tau=seiko.tau.copy(),
-            joint_positions_ahead=seiko.ahead_joint_positions(self.dt_ahead),
-            wrenches=wrenches,
-            phases={name: self.switching.phase(name) for name in seiko.effectors},
-            targets={n: (e.target_position.copy(), e.target_rotation.copy()) for n, e in seiko.effectors.items()},
-            base_wrench=self.base_wrench.copy(),
+            header or Header(Kind.REFERENCE, 0, self.time, "", 0), command_seq, command_stamp,
+            seiko.q.copy(), seiko.v.copy(), seiko.tau.copy(), seiko.ahead_joint_positions(self.dt_ahead),
+            effectors, self.base_wrench.copy(),
         )
 
     def contact_samples(self) -> list[ContactSample]:

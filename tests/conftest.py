@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from collections.abc import Callable
@@ -31,7 +32,14 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 def pytest_configure(config: pytest.Config) -> None:
     """``--cpu-hog N``: N busy processes for the whole run, at the suite's own priority; started
-    once, by the main process (not by each pytest-xdist worker)."""
+    once, by the main process (not by each pytest-xdist worker).
+
+    And SIGINT handled as usual in every process of the run: a suite started in the background
+    by a non-interactive shell (``make test &``) inherits SIGINT *ignored*, and so would every
+    process the tests start — a Ctrl-C sent to one before it installs its own handler would be
+    lost. A handled signal is reset to the default across exec; an ignored one is not."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if hasattr(config, "workerinput"):
         return
     config.stash[_HOGS] = [

@@ -42,7 +42,6 @@ from seiko.protocol import (
     ControlReply,
     ControlRequest,
     EffectorCommands,
-    EffectorReference,
     EffectorStatus,
     JointState,
     Keys,
@@ -442,26 +441,11 @@ class RobotService:
         self.published += 1
 
     def make_reference(self) -> Reference:
-        ref = self.retargeter.reference()
+        """SEIKO's reference now, carrying the newest operator command it applied (for latency)."""
         command = self.last_command
-        effectors = []
-        for name, effector in self.retargeter.seiko.effectors.items():
-            contact_frame = effector.target_rotation if effector.is_plane else effector.contact_rotation
-            effectors.append(
-                EffectorReference(
-                    name,
-                    ref.phases[name],
-                    ref.wrenches[name],
-                    ref.targets[name][0],
-                    pin.Quaternion(ref.targets[name][1]).coeffs(),
-                    pin.Quaternion(contact_frame).coeffs(),
-                )
-            )
-        return Reference(
+        return self.retargeter.reference(
             self.sequencers[Kind.REFERENCE].header(Kind.REFERENCE),
-            command.header.seq if command else 0,
-            command.header.stamp if command else 0.0,
-            ref.q, ref.v, ref.tau, ref.joint_positions_ahead, effectors, ref.base_wrench,
+            command.header.seq if command else 0, command.header.stamp if command else 0.0,
         )
 
     # --- commands ----------------------------------------------------------------------------------

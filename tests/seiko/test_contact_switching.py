@@ -129,7 +129,7 @@ def test_enabling_a_hand_loads_it_to_its_minimum_then_push_mode_raises_the_force
     assert hand.normal_force >= hand.spec.normal_force[0] - 1e-9  # (to the solver's rounding)
     assert np.linalg.norm(talos.effector_pose("left_hand")[0] - held_at) < 1e-4
     # Pushes against the wall (normal -x): the world force points along -x.
-    assert talos.reference().wrenches["left_hand"][0] < -9.0
+    assert talos.reference().effector("left_hand").wrench[0] < -9.0
 
     before = hand.normal_force
     assert talos.request_contact("left_hand", "push_on") is None

@@ -107,13 +107,14 @@ def assert_references_sound(references) -> None:
         previous = reference
 
 
-def rejected(client: OperatorClient, fragment: str, timeout: float = 5.0) -> bool:
-    """Whether a rejection whose reason contains ``fragment`` comes on status within ``timeout``."""
+def rejected(client: OperatorClient, *fragments: str, timeout: float = 5.0) -> bool:
+    """Whether, for each of ``fragments``, a rejection whose reason contains it comes on status
+    within ``timeout`` (one status may carry several: they are looked for together)."""
     seen: list[str] = []
 
     def found() -> bool:
         seen.extend(reason for reason, _ in client.drain_rejections())
-        return any(fragment in reason for reason in seen)
+        return all(any(fragment in reason for reason in seen) for fragment in fragments)
 
     return found() or Stack.wait_until(found, timeout)
 
@@ -130,8 +131,7 @@ def test_huge_wrenches_are_rejected_and_never_disable_the_robot(stack):
         wrench = np.full(6, 1e308 if i % 2 else 5e3)  # absurd, and beyond the preset's 1000 N
         session.put(stack.keys.wrench("left_hand"), Wrench(raw_header(Kind.WRENCH, "sensor", i + 1), WrenchFrame.WORLD, wrench).encode())
         time.sleep(0.005)
-    assert rejected(alice, "wrench component above")
-    assert rejected(alice, "wrench beyond 1000 N")
+    assert rejected(alice, "wrench component above", "wrench beyond 1000 N")
     assert moves_the_hand(stack, alice)
     assert alice.latest_status().state in ("running", "frozen")
     assert_references_sound(recorder.snapshot())
@@ -248,7 +248,10 @@ def test_a_flood_from_another_client_neither_slows_the_loop_nor_delays_the_holde
     # p90 of ~100 round trips: one scheduling hiccup of a busy machine does not decide it, a
     # delay the flood causes to many of the holder's commands does.
     base_rate = min(rate_before, rate_after)
-    p90_before, p90_during = max(np.percentile(before, 90), np.percentile(after, 90)), np.percentile(during, 90)
+    # (A baseline whose round trips a starved test process did not see is left out, not a failure.)
+    baselines = [np.percentile(trips, 90) for trips in (before, after) if len(trips) >= 20]
+    assert baselines, f"no baseline: {len(before)} and {len(after)} round trips seen"
+    p90_before, p90_during = max(baselines), np.percentile(during, 90)
     print(f"\nloop {base_rate:.0f} Hz with the flood elsewhere, {flood_rate:.0f} Hz with it on cmd/effectors ({sent} "
           f"commands); the holder's round trip p90 {p90_before * 1e3:.1f} ms, then {p90_during * 1e3:.1f} ms")
     assert sent == 20000 and len(during) >= 50

@@ -10,6 +10,7 @@ recorder's callback runs seconds behind the robot.
 
 from __future__ import annotations
 
+import datetime
 import signal
 import stat
 import threading
@@ -85,6 +86,12 @@ def targets(recorder, name: str, count: int) -> np.ndarray:
 def published_since(recorder, name: str, since: float) -> np.ndarray:
     """The targets of ``name`` the robot published from ``since`` (time.time()) on."""
     return np.array([target(r, name) for _, r in recorder.snapshot() if r.header.stamp >= since]).reshape(-1, 3)
+
+
+def logged_at(log: str, text: str) -> float:
+    """The time (``time.time()``) of the first log line with ``text``: its ``asctime``, local, to the ms."""
+    line = next(line for line in log.splitlines() if text in line)
+    return datetime.datetime.strptime(line[:23], "%Y-%m-%d %H:%M:%S,%f").timestamp()
 
 
 def caught_up(recorder, when: float) -> bool:
@@ -219,14 +226,18 @@ def test_when_one_operator_dies_only_its_hand_freezes(stack, tmp_path):
         killed = time.time()
         bob.stop(signal.SIGKILL)
         assert stack.wait_until(lambda: heard(alice, seen, "lease: operator bob lost right_hand"), 20.0), seen
-        assert stack.wait_until(lambda: caught_up(recorder, killed + 1.0) and at_rest(recorder, "right_hand"), 60.0)
-        at_death, rest = published_since(recorder, "right_hand", killed)[[0, -1]]
+        # Frozen when the robot learnt of the death (its log's time of it): on a busy machine that
+        # is later than the kill, and the hand meanwhile went on towards bob's last target.
+        learnt = logged_at(stack.processes[0].log(), "lease: operator bob lost right_hand")
+        assert learnt >= killed - 0.01
+        assert stack.wait_until(lambda: caught_up(recorder, learnt + 1.0) and at_rest(recorder, "right_hand"), 60.0)
+        at_death, rest = published_since(recorder, "right_hand", learnt)[[0, -1]]
         # Alice never stopped: her hand still follows her circle, her lease intact.
         assert moving(recorder, "left_hand")
         status = alice.latest_status()
         assert holders(status) == {"left_foot": "", "right_foot": "", "left_hand": "alice", "right_hand": ""}
         assert status.state == "running"
-    # Frozen: the right target came to rest within its braking distance, not at bob's next point.
+    # Frozen: the right target came to rest within its braking distance of where it was then.
     assert np.linalg.norm(rest - at_death) < 0.04, (rest, at_death)
     assert not any("targets frozen (left_hand" in event for event in seen), seen
     stack.assert_feasible(recorder.snapshot(), TALOS)
