@@ -25,6 +25,12 @@ class UsageError(Exception):
     """A mistake in how a command was run (its arguments, its files, this machine's setup)."""
 
 
+def preset_help(default: str | None) -> str:
+    """``--preset``'s help: the shipped presets by name, or a file; and the default, if any."""
+    text = f"robot preset: {', '.join(available_presets())}, or a preset .toml file"
+    return f"{text} (default: {default})" if default else text
+
+
 def load_preset(name_or_path: str | Path) -> Preset:
     """A shipped preset by name or a preset file; a ``UsageError`` that lists the shipped presets
     when the name is unknown, or names the file when it is missing or malformed."""

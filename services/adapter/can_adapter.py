@@ -34,7 +34,7 @@ log = logging.getLogger("seiko.adapter")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", required=True, help="robot preset whose joints the map drives")
+    parser.add_argument("--preset", required=True, help=usage.preset_help(None) + ", whose joints the map drives")
     parser.add_argument("--map", required=True, help="joint map TOML (deploy/can/*.toml)")
     parser.add_argument("--interface", help="python-can interface for every channel (default: the map's)")
     parser.add_argument("--channel-prefix", default="", help="python-can channel = prefix + channel name")

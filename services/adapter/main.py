@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_sim_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", default="talos", help="robot preset (default: talos)")
+    parser.add_argument("--preset", default="talos", help=usage.preset_help("talos"))
     parser.add_argument("--backend", default="kinematic", choices=["kinematic", "mujoco"],
                         help="simulation backend: kinematic (ideal tracking, the default) or mujoco (physics, "
                              "what the demo stack runs)")

@@ -712,7 +712,7 @@ class RobotService:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", default="talos", help="robot preset name or TOML path (default: talos)")
+    parser.add_argument("--preset", default="talos", help=usage.preset_help("talos"))
     parser.add_argument("--rate", type=float, default=500.0, help="control rate, Hz (default: 500)")
     parser.add_argument("--solver", default="daqp", choices=["daqp", "piqp"])
     parser.add_argument("--init-timeout", type=float, default=1.0, help="s to wait for a joint state (default: 1)")

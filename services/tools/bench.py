@@ -119,13 +119,19 @@ def run_config(config: BenchConfig, solver: str, steps: int = 3000, warmup: int 
     )
 
 
+def configurations(robots: list[str] | None) -> list[BenchConfig]:
+    """The configurations of ``robots`` (all of ``CONFIGS`` when None); a shipped robot without
+    one of its own is timed as its preset stands (its own contacts, every free effector tracked)."""
+    if not robots:
+        return list(CONFIGS)
+    chosen = [config for config in CONFIGS if config.robot in robots]
+    covered = {config.robot for config in chosen}
+    chosen += [BenchConfig(f"{robot}_preset", robot, f"{robot}, the preset's own contacts") for robot in robots if robot not in covered]
+    return chosen
+
+
 def run(robots: list[str] | None = None, solver: str = "daqp", steps: int = 3000) -> dict[str, dict]:
-    results = {}
-    for config in CONFIGS:
-        if robots and config.robot not in robots:
-            continue
-        results[config.name] = run_config(config, solver, steps=steps)
-    return results
+    return {config.name: run_config(config, solver, steps=steps) for config in configurations(robots)}
 
 
 def format_table(results: dict[str, dict]) -> str:
@@ -162,8 +168,6 @@ def bench(robots: list[str] | None, solver: str, as_json: bool, steps: int, e2e:
         print(json.dumps(result, indent=2) if as_json else format_e2e(result))
         return 0
     results = run(robots, solver, steps)
-    if not results:
-        raise SystemExit(f"no benchmark configuration for robots {robots}")
     print(json.dumps(results, indent=2) if as_json else format_table(results))
     return 0
 

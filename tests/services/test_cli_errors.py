@@ -193,3 +193,16 @@ def test_no_pygame_is_said_so_with_what_to_install(tmp_path, nowhere):
     env = {**os.environ, "PYTHONPATH": str(shadow)}
     done = seiko("operator", "--input", "gamepad", "--connect", nowhere, env=env)
     assert_one_line(done, "operator", "needs pygame")
+
+
+# --- discoverability ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", [["robot"], ["adapter", "sim"], ["adapter", "can"]])
+def test_the_help_of_every_process_with_a_preset_lists_the_shipped_presets(command):
+    from seiko.preset import available_presets
+
+    done = seiko(*command, "--help")
+    assert done.returncode == 0, done.stderr
+    text = " ".join(done.stdout.split())  # argparse wraps the help
+    assert all(f"{name}," in text or f"{name}, or a preset" in text for name in available_presets()), text

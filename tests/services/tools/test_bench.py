@@ -1,4 +1,4 @@
-"""``seiko bench --e2e``: the end-to-end benchmark runs its three processes and reports figures."""
+"""``seiko bench``: every robot it offers runs; ``--e2e`` runs its three processes and reports figures."""
 
 from __future__ import annotations
 
@@ -24,3 +24,14 @@ def test_the_end_to_end_benchmark_reports_latency_and_jitter():
     assert result["commands"] > 150 and result["faults"] == 0
     assert 0.0 < result["latency_p50_ms"] <= result["latency_p99_ms"]
     assert result["ticks"] > 0 and result["step_p50_us"] > 0.0
+
+
+def test_every_robot_bench_offers_runs():
+    """``seiko bench --robot go2`` was offered and failed: a robot without a configuration of its
+    own is timed as its preset stands."""
+    from seiko.services.tools.bench import configurations, run
+
+    assert [c.robot for c in configurations(["talos"])] == ["talos", "talos"]
+    results = run(["go2"], steps=20)
+    assert list(results) == ["go2_preset"]
+    assert results["go2_preset"]["failures"] == 0 and results["go2_preset"]["median_us"] > 0
