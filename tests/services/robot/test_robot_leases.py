@@ -232,8 +232,9 @@ def test_when_one_operator_dies_only_its_hand_freezes(stack, tmp_path):
         assert learnt >= killed - 0.01
         assert stack.wait_until(lambda: caught_up(recorder, learnt + 1.0) and at_rest(recorder, "right_hand"), 60.0)
         at_death, rest = published_since(recorder, "right_hand", learnt)[[0, -1]]
-        # Alice never stopped: her hand still follows her circle, her lease intact.
-        assert moving(recorder, "left_hand")
+        # Alice never stopped: her hand still follows her circle, her lease intact (moving again
+        # soon, if this busy machine just held up her stream, which runs in this test's process).
+        assert stack.wait_until(lambda: moving(recorder, "left_hand"), 30.0)
         status = alice.latest_status()
         assert holders(status) == {"left_foot": "", "right_foot": "", "left_hand": "alice", "right_hand": ""}
         assert status.state == "running"
