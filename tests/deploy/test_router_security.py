@@ -9,6 +9,7 @@ certificate, a wrong password, another identity's credentials).
 from __future__ import annotations
 
 import json
+import socket
 import threading
 import time
 from collections.abc import Iterator
@@ -82,7 +83,8 @@ def secured(credentials: Credentials, tmp_path_factory: pytest.TempPathFactory) 
          "--listen", f"tls/127.0.0.1:{port}", "--listen", f"tls/127.0.0.2:{port}"],
         logs / "router.log",
     )
-    time.sleep(0.5)  # the robot's client gives up after 10 s without a router: start it first
+    # The robot's client gives up after 10 s without a router: the router listens first.
+    wait_for(lambda: listening(port), 60.0, "the router's port", [router])
     robot = Process.seiko(
         ["robot", "--preset", "talos", "--zenoh-config", str(credentials.config("robot")),
          "--connect", f"tls/localhost:{port}", "--summary", str(logs / "robot.json")],
@@ -164,6 +166,11 @@ class References:
             return self.received[count:]
 
 
+def listening(port: int) -> bool:
+    with socket.socket() as probe:
+        return probe.connect_ex(("127.0.0.1", port)) == 0
+
+
 def try_to_command(client: OperatorClient, status: Status, seconds: float) -> bool:
     """Ask for the lease (its token kept for the commands), then stream a target 0.1 m above the
     hand; returns "granted"."""
@@ -211,17 +218,21 @@ def test_the_operator_identity_commands_the_robot(secured: Secured, observer: Op
     """The positive control of the test above: the same client code, with the right credentials."""
     references = References(observer.session)
     operator = OperatorClient(secured.open(secured.config("operator")), KEYS, "alice")
-    time.sleep(0.5)
+    wait_for(lambda: references.since(0), 30.0, "a reference", secured.processes)
     status = observer.latest_status()
     start = hand(references.since(0)[-1]).target_position
     count = len(references.since(0))
 
     assert try_to_command(operator, status, seconds=1.5)
 
-    after = references.since(count)
+    def on_its_way_up() -> bool:
+        # Streaming on: on a busy machine the references carrying the commands come late.
+        try_to_command(operator, status, seconds=0.05)
+        after = references.since(count)
+        return bool(after) and after[-1].command_seq > 0 and hand(after[-1]).target_position[2] - start[2] > 0.01
+
+    wait_for(on_its_way_up, 30.0, "the hand on its way up, by alice's commands", secured.processes)
     assert observer.latest_status().lease_holder == "alice"
-    assert after[-1].command_seq > 0
-    assert hand(after[-1]).target_position[2] - start[2] > 0.01  # on its way up
     operator.release()
     wait_for(lambda: observer.latest_status().lease_holder == "", 2.0, "the lease released")
 
@@ -243,14 +254,20 @@ def test_each_identity_may_put_only_the_keys_of_its_role(secured: Secured, obser
         PROBE.everything, lambda sample: received.add((sample.payload.to_string(), str(sample.key_expr))))
     keys = sorted(set().union(*MAY_PUT.values()))
     sessions = {identity: secured.open(secured.config(identity)) for identity in MAY_PUT}
-    time.sleep(0.5)
-    for identity, session in sessions.items():
-        for key in keys:
-            for _ in range(3):
+
+    def delivered() -> dict[str, set[str]]:
+        return {identity: {key for sender, key in received if sender == identity} for identity in MAY_PUT}
+
+    def allowed_arrived() -> bool:
+        # Every identity puts on every key, again each time: a put before the router knows the
+        # subscriber is lost. Until each allowed put has arrived (the denied ones never do).
+        for identity, session in sessions.items():
+            for key in keys:
                 session.put(key, identity)
-    time.sleep(0.5)
-    delivered = {identity: {key for sender, key in received if sender == identity} for identity in MAY_PUT}
-    assert delivered == MAY_PUT
+        return all(MAY_PUT[identity] <= got for identity, got in delivered().items())
+
+    wait_for(allowed_arrived, 30.0, "the allowed puts")
+    assert delivered() == MAY_PUT
 
 
 def test_only_the_robot_identity_may_answer_the_control_lease(secured: Secured, observer: OperatorClient):
@@ -260,6 +277,8 @@ def test_only_the_robot_identity_may_answer_the_control_lease(secured: Secured, 
     genuine = secured.open(secured.config("robot"))
     genuine.declare_queryable(PROBE.info, lambda query: query.reply(PROBE.info, b"robot"))
     operator = secured.open(secured.config("operator"))
-    time.sleep(0.5)
+    # The genuine queryable answers once the declarations have reached the router; the impostor's
+    # was declared before it, and is never reached.
+    wait_for(lambda: [r.ok.payload.to_bytes() for r in operator.get(PROBE.info, timeout=1.0) if r.ok] == [b"robot"],
+             30.0, "the genuine queryable")
     assert [r.ok.payload.to_bytes() for r in operator.get(PROBE.control, timeout=1.0) if r.ok] == []
-    assert [r.ok.payload.to_bytes() for r in operator.get(PROBE.info, timeout=1.0) if r.ok] == [b"robot"]

@@ -124,9 +124,14 @@ class Stack:
         return process
 
     def session(self) -> zenoh.Session:
+        """A session connected to the stack's endpoint — linked before it is returned once the
+        stack runs a process: a put sent before the link is up is lost (on a busy machine the
+        link takes a while)."""
         config = zenoh_config(listen=("tcp/127.0.0.1:0",), connect=(self.endpoint,))
         session = zenoh.open(zenoh.Config.from_json5(json.dumps(config)))
         self.sessions.append(session)
+        if any(process.alive() for process in self.processes):
+            wait_until(lambda: bool(list(session.info.peers_zid())), timeout=30.0)
         return session
 
     def client(self, identity: str, effectors: Sequence[str] = (), supervisor_key: str | None = None) -> OperatorClient:
