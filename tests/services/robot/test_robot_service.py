@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from harness import wait_until
 
 from seiko.contact import ContactAction, ContactPhase
 from seiko.preset import load_preset
@@ -37,9 +38,16 @@ def stream(client, commands, seconds: float, rate: float = 100.0) -> None:
         time.sleep(1.0 / rate)
 
 
-def rejections(client, seconds: float) -> list[str]:
-    time.sleep(seconds)
-    return [reason for reason, _ in client.drain_rejections()]
+def rejected(client, fragment: str, seen: list[str] | None = None, timeout: float = 20.0) -> bool:
+    """Whether a rejection containing ``fragment`` comes on status within ``timeout`` (``seen``
+    keeps what was drained, for the next call and the failure message)."""
+    seen = [] if seen is None else seen
+
+    def found() -> bool:
+        seen.extend(reason for reason, _ in client.drain_rejections())
+        return any(fragment in reason for reason in seen)
+
+    return wait_until(found, timeout)
 
 
 def hand(reference):
@@ -90,7 +98,7 @@ def test_a_second_operator_is_refused_the_lease_and_its_commands_rejected(stack)
     reply = bob.request_control(0)
     assert reply is not None and not reply.granted and "alice" in reply.reason
     bob.send_effectors([hand_command(status.effector("left_hand").position, status.effector("left_hand").orientation)])
-    assert any("from bob: not the lease holder (alice)" in r for r in rejections(bob, 0.5))
+    assert rejected(bob, "from bob: not the lease holder (alice)")
     alice.release()
     assert bob.acquire(timeout=3.0)
 
@@ -125,18 +133,17 @@ def test_malformed_stale_and_out_of_order_commands_are_rejected_and_the_rate_is_
         "unknown": "unknown effector 'tail'", "stale": "from alice: stale (50", "wrong kind": "expected EFFECTOR_COMMANDS",
     }
     seen: list[str] = []
-    for action in cases.values():
+    recorder = stack.recorder()
+    # One at a time, each until its reason is reported: a holder's next command supersedes one
+    # the loop has not taken yet (the inbox keeps the newest), and a busy machine delays the loop.
+    for name, action in cases.items():
         action()
-        time.sleep(0.05)  # one tick consumes it
-    seen += rejections(client, 0.3)
-    # Out of order: a valid command, then an older one.
+        assert rejected(client, expected[name], seen), f"{name}: {expected[name]!r} not in {seen}"
+    # Out of order: a valid command, applied (its seq in a reference), then an older one.
     send([hand_command(pose.position, pose.orientation)], seq=1000)
-    time.sleep(0.05)
+    assert wait_until(lambda: any(r.command_seq == 1000 for _, r in recorder.snapshot()), 20.0)
     send([hand_command(pose.position, pose.orientation)], seq=999)
-    seen += rejections(client, 0.3)
-    for name, fragment in expected.items():
-        assert any(fragment in reason for reason in seen), f"{name}: {fragment!r} not in {seen}"
-    assert any("out of order (seq 999 after 1000)" in r for r in seen), seen
+    assert rejected(client, "out of order (seq 999 after 1000)", seen), seen
     status = client.latest_status()
     rate = (status.ticks - ticks0) / (time.monotonic() - t0)
     # The loop kept ticking (a wide bound: the machine's load is not the service's doing).
@@ -211,7 +218,7 @@ def test_a_measured_wrench_on_a_free_hand_moves_it_by_admittance(stack):
     risen = client.latest_status().effector("right_hand").position[2] - start[2]
     assert risen > 0.03  # 0.003 (m/s)/N x 20 N for ~2 s after the fade-in
     client.session.put(stack.keys.wrench("tail"), Wrench(sensor.header(Kind.WRENCH), WrenchFrame.WORLD, np.zeros(6)).encode())
-    assert any("wrench for unknown effector 'tail'" in r for r in rejections(client, 0.3))
+    assert rejected(client, "wrench for unknown effector 'tail'")
     time.sleep(1.0)  # the push stopped: so does the hand
     settled = client.latest_status().effector("right_hand").position[2]
     time.sleep(1.0)
