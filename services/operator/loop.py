@@ -60,7 +60,9 @@ def start(client: OperatorClient, stop: threading.Event, timeout: float = 10.0) 
         else:
             log.error("could not acquire the lease of %s", client.keys.prefix)
         return None
-    status = client.wait_for_status(3.0)
+    # A robot that granted the lease is up, but publishes its status only once its loop runs:
+    # after its wait for the adapter's first joint state (up to its --init-timeout).
+    status = client.wait_for_status(15.0)
     if status is None:
         log.error("no status from %s", client.keys.prefix)
     return status

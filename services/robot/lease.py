@@ -173,6 +173,14 @@ class Lease:
             if grant is not None:
                 self._end(grant, "liveliness token gone")
 
+    def restart_idle_clocks(self, now: float) -> None:
+        """Count every holder as heard at ``now`` (``clock`` time): the control loop starts, and a
+        grant answered while the robot was still initializing must not expire for a silence that
+        was the robot's (no loop yet to take commands), not its holder's."""
+        with self._lock:
+            for grant in self._grants.values():
+                grant.last_heard = max(grant.last_heard, now)
+
     def expire_idle(self, now: float) -> None:
         """End the grants of holders silent for more than ``idle_timeout`` (``clock`` time)."""
         with self._lock:

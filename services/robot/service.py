@@ -287,6 +287,7 @@ class RobotService:
         dt = 1.0 / self.config.rate
         status_every = max(1, int(round(self.config.rate / self.config.status_rate)))
         self.loop = RateLoop(self.config.rate, spin=self.config.spin)
+        self.lease.restart_idle_clocks(self.lease.clock())
         log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
         while not stop.is_set():
             self.log_loop_changes(time.perf_counter())

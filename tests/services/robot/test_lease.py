@@ -121,6 +121,19 @@ def test_losing_one_holder_ends_only_its_grant_and_says_why():
     assert texts(hands) == ["lease: operator alice lost left_foot, left_hand (no command for 2.0 s)"]
 
 
+def test_a_grant_made_before_the_loop_runs_is_timed_from_the_loops_start():
+    """A robot still waiting for its adapter answers the lease; its loop starts 3 s later: the
+    holder's silence meanwhile was the robot's, and must not end the grant at the first tick."""
+    hands, clock = lease("alice")
+    hands.acquire("alice", 0, [])
+    clock.now = 3.0
+    hands.restart_idle_clocks(clock.now)
+    hands.expire_idle(3.0)
+    assert texts(hands) == ["lease: left_foot, right_foot, left_hand, right_hand granted to operator alice"]
+    hands.expire_idle(5.1)
+    assert texts(hands) == ["lease: operator alice lost left_foot, right_foot, left_hand, right_hand (no command for 2.0 s)"]
+
+
 def test_the_supervisor_takes_everything_with_the_key_only():
     robot, _ = lease("alice", "bob", "carol")
     alice = robot.acquire("alice", 0, ["left_hand"])
