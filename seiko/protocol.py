@@ -211,6 +211,14 @@ def _read_header(r: Reader) -> Header:
     return header
 
 
+def _named(effectors: list, name: str):
+    """The entry of ``effectors`` (a message's per-effector list) called ``name``; KeyError if none."""
+    for effector in effectors:
+        if effector.name == name:
+            return effector
+    raise KeyError(name)
+
+
 def wire_message(kind: Kind) -> Callable[[type], type]:
     """Compile a message's ``SCHEMA`` (its fields after the header) into its ``encode() -> bytes``,
     ``decode(payload)`` (a staticmethod: the header, checked first, the body, then validation)
@@ -378,10 +386,7 @@ class Reference:
     base_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def effector(self, name: str) -> EffectorReference:
-        for e in self.effectors:
-            if e.name == name:
-                return e
-        raise KeyError(name)
+        return _named(self.effectors, name)
 
     SCHEMA = Schema(
         Field("command_seq", U64),
@@ -467,10 +472,7 @@ class Status:
     )
 
     def effector(self, name: str) -> EffectorStatus:
-        for e in self.effectors:
-            if e.name == name:
-                return e
-        raise KeyError(name)
+        return _named(self.effectors, name)
 
 
 @wire_message(Kind.JOINT_STATE)

@@ -89,7 +89,7 @@ def run_can(args: argparse.Namespace) -> int:
             robot.model.lowerPositionLimit[robot.nq_base :], robot.model.upperPositionLimit[robot.nq_base :],
             robot.model.velocityLimit[robot.nv_base :],
             AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name,
-                          realtime_priority=args.priority, spin=args.spin_us * 1e-6),
+                          realtime_priority=args.priority, spin=args.spin),
         )
         summary = node.run(stop)
         summary["driver"] = driver.status().as_dict()

@@ -79,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
         model.upperPositionLimit[robot.nq_base :],
         model.velocityLimit[robot.nv_base :],
         AdapterConfig(rate=args.rate, watchdog_timeout=args.watchdog, identity=args.name, lockstep=args.lockstep,
-                      realtime_priority=args.priority, spin=args.spin_us * 1e-6),
+                      realtime_priority=args.priority, spin=args.spin),
     )
     try:
         summary = node.run(stop)

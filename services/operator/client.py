@@ -221,9 +221,10 @@ class OperatorClient:
     def acquire(self, timeout: float = 10.0, stop: threading.Event | None = None) -> bool:
         """Ask for the lease of this client's effectors until granted, ``timeout`` or ``stop``
         (Ctrl-C); logs why it is refused."""
+        stop = stop or threading.Event()
         deadline = time.monotonic() + timeout
         last_reason = None
-        while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
+        while time.monotonic() < deadline and not stop.is_set():
             answer = self.ask_control(ControlAction.ACQUIRE)
             reply = answer.wait()
             if reply is not None and reply.granted:
@@ -234,10 +235,7 @@ class OperatorClient:
             if reason != last_reason:
                 log.warning("lease refused: %s", reason)
                 last_reason = reason
-            if stop is not None:
-                stop.wait(0.2)
-            else:
-                time.sleep(0.2)
+            stop.wait(0.2)
         return False
 
     def no_answer(self) -> str:

@@ -107,6 +107,7 @@ class RobotConfig:
     # for CPU; 0 on a machine whose cores are shared with other work.
     spin: float = SPIN
 
+
 class RobotService:
     def __init__(
         self, config: RobotConfig, session: zenoh.Session, preset: Preset | None = None, robot: Robot | None = None,
@@ -741,7 +742,7 @@ def main(args: argparse.Namespace) -> int:
         command_timeout=args.command_timeout, max_command_age=args.max_command_age,
         solver=args.solver, summary_path=args.summary, plain_ik=args.plain_ik, admittance=not args.no_admittance,
         align_to_commands=not args.no_phase_alignment, lockstep=args.lockstep, realtime_priority=args.priority,
-        supervisor_key=args.supervisor_key, spin=args.spin_us * 1e-6,
+        supervisor_key=args.supervisor_key, spin=args.spin,
     )
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

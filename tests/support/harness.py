@@ -48,6 +48,19 @@ def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
     return bool(predicate())
 
 
+def rejected(client: OperatorClient, *fragments: str, seen: list[str] | None = None, timeout: float = 20.0) -> bool:
+    """Whether, for each of ``fragments``, a rejection whose reason contains it comes on the
+    client's status within ``timeout`` s. They are looked for together (one status may carry
+    several); ``seen`` keeps what was drained, across calls and for a failure message."""
+    seen = [] if seen is None else seen
+
+    def found() -> bool:
+        seen.extend(reason for reason, _ in client.drain_rejections())
+        return all(any(fragment in reason for reason in seen) for fragment in fragments)
+
+    return wait_until(found, timeout)
+
+
 class Process:
     """A command in its own process group (optionally behind a ``prefix`` such as
     ``ip netns exec HOST``), its output in a log file."""

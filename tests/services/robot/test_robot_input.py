@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import zenoh
+import harness
 from harness import Stack
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -107,16 +108,9 @@ def assert_references_sound(references) -> None:
         previous = reference
 
 
-def rejected(client: OperatorClient, *fragments: str, timeout: float = 5.0) -> bool:
-    """Whether, for each of ``fragments``, a rejection whose reason contains it comes on status
-    within ``timeout`` (one status may carry several: they are looked for together)."""
-    seen: list[str] = []
-
-    def found() -> bool:
-        seen.extend(reason for reason, _ in client.drain_rejections())
-        return all(any(fragment in reason for reason in seen) for fragment in fragments)
-
-    return found() or Stack.wait_until(found, timeout)
+def rejected(client: OperatorClient, *fragments: str) -> bool:
+    """``harness.rejected`` within 5 s: these reasons come on the next status or two."""
+    return harness.rejected(client, *fragments, timeout=5.0)
 
 
 def test_huge_wrenches_are_rejected_and_never_disable_the_robot(stack):

@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-from harness import Stack
+from harness import Stack, rejected
 
 from seiko.contact import ContactPhase
 from seiko.preset import load_preset
@@ -118,16 +118,6 @@ def heard(client: OperatorClient, seen: list[str], *needles: str) -> bool:
     """Whether every needle is in an event the robot reported (``seen`` keeps them across calls)."""
     seen.extend(client.drain_events())
     return all(any(needle in event for event in seen) for needle in needles)
-
-
-def rejected(client: OperatorClient, fragment: str, timeout: float = 20.0) -> bool:
-    seen: list[str] = []
-
-    def found() -> bool:
-        seen.extend(reason for reason, _ in client.drain_rejections())
-        return any(fragment in reason for reason in seen)
-
-    return Stack.wait_until(found, timeout)
 
 
 def ask(stack: Stack, client: OperatorClient, effectors: list[str]) -> ControlReply:

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from harness import wait_until
+from harness import rejected, wait_until
 
 from seiko.contact import ContactAction, ContactPhase
 from seiko.preset import load_preset
@@ -36,18 +36,6 @@ def stream(client, commands, seconds: float, rate: float = 100.0) -> None:
     while time.monotonic() < end:
         client.send_effectors(commands)
         time.sleep(1.0 / rate)
-
-
-def rejected(client, fragment: str, seen: list[str] | None = None, timeout: float = 20.0) -> bool:
-    """Whether a rejection containing ``fragment`` comes on status within ``timeout`` (``seen``
-    keeps what was drained, for the next call and the failure message)."""
-    seen = [] if seen is None else seen
-
-    def found() -> bool:
-        seen.extend(reason for reason, _ in client.drain_rejections())
-        return any(fragment in reason for reason in seen)
-
-    return wait_until(found, timeout)
 
 
 def hand(reference):
@@ -138,12 +126,12 @@ def test_malformed_stale_and_out_of_order_commands_are_rejected_and_the_rate_is_
     # the loop has not taken yet (the inbox keeps the newest), and a busy machine delays the loop.
     for name, action in cases.items():
         action()
-        assert rejected(client, expected[name], seen), f"{name}: {expected[name]!r} not in {seen}"
+        assert rejected(client, expected[name], seen=seen), f"{name}: {expected[name]!r} not in {seen}"
     # Out of order: a valid command, applied (its seq in a reference), then an older one.
     send([hand_command(pose.position, pose.orientation)], seq=1000)
     assert wait_until(lambda: any(r.command_seq == 1000 for _, r in recorder.snapshot()), 20.0)
     send([hand_command(pose.position, pose.orientation)], seq=999)
-    assert rejected(client, "out of order (seq 999 after 1000)", seen), seen
+    assert rejected(client, "out of order (seq 999 after 1000)", seen=seen), seen
     status = client.latest_status()
     rate = (status.ticks - ticks0) / (time.monotonic() - t0)
     # The loop kept ticking (a wide bound: the machine's load is not the service's doing).
@@ -235,11 +223,11 @@ def test_a_pose_command_for_a_contact_is_rejected_and_never_moves_it_after_relea
     foot = status.effector("rf_foot")
     up = EffectorCommand("rf_foot", PoseMode.ABSOLUTE, False, foot.position + [0.0, 0.0, 0.10], foot.orientation)
 
-    def rejected() -> bool:
+    def refused() -> bool:
         client.send_effectors([up])
         return any("rf_foot is a contact" in reason for reason, _ in client.drain_rejections())
 
-    assert stack.wait_until(rejected, timeout=10.0, period=0.01)
+    assert stack.wait_until(refused, timeout=10.0, period=0.01)
     client.send_contact("rf_foot", "disable")
 
     def released() -> bool:
