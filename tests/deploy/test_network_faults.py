@@ -142,10 +142,17 @@ def test_delay_jitter_and_loss_keep_the_references_feasible_smooth_and_in_order(
 def test_a_partition_freezes_the_targets_and_the_healed_link_resumes_control(deployment: Deployment, sweep):
     deployment.start({"delay": 0.02, "jitter": 0.005, "seed": 2}, sweep)
     relay = deployment.relay
-    # A stall shorter than the command timeout (0.5 s) is ridden through.
+    # A stall shorter than the lease (1 s) is ridden through: the operator keeps its lease, and
+    # its commands drive the robot again without asking for it anew. (Whether the targets froze
+    # meanwhile depends on how fast TCP retransmits what the stall held up — a busy machine
+    # lengthens its timers past the 0.5 s command timeout — not on the robot.)
+    processes = list(deployment.processes.values())
     stall = relay.command("stall 0.3")["t"]
-    time.sleep(1.5)
-    assert all(Deployment.commanded(s) for s in deployment.robot_statuses() if s["t"] > stall)
+    wait_for(lambda: any(s["t"] > stall + 1.5 for s in deployment.robot_statuses()), 30.0, "statuses past the stall", processes)
+    wait_for(deployment.commanded_now, 15.0, "commands to drive the robot after the stall", processes)
+    ridden = [s for s in deployment.robot_statuses() if s["t"] > stall]
+    assert all(s["lease_holder"] == OPERATOR for s in ridden)
+    assert not any(f"operator {OPERATOR} lost" in e for s in ridden for e in s["events"])
 
     partition = relay.command("partition")["t"]
     wait_for(lambda: any("operator op lost" in e for s in deployment.robot_statuses() for e in s["events"]),
