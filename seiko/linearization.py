@@ -113,9 +113,10 @@ def linearize(
     if variables.nb and base_wrench is not None and base_wrench.any():
         fext.add_world_at_joint(1, data.oMi[1].rotation, base_wrench)
         world_wrenches.append((pin.getJointJacobian(model, data, 1, LWA), base_wrench))
-    r0 = pin.computeStaticTorque(model, data, q, fext.fext).copy()
     points = [(jacobians[c.name], c.contact_rotation @ c.wrench) for c in contacts if not c.is_plane]
     derivative = static_residual_derivative(model, data, q, fext, points, world_wrenches)
+    # The derivative's pass leaves the residual itself in data.tau: no second pass for r0.
+    r0 = data.tau.copy()
     nv = variables.nv
     E = np.empty((nv, variables.n))
     E[:, :nv] = derivative

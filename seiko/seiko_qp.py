@@ -307,6 +307,8 @@ class SeikoQP:
             self._layout = self.compose()
             self._layout_dt = dt
             self._prepared = None
+            contacts = self._layout.variables.contacts
+            self._step_limit = np.concatenate([np.full(self.nb, np.inf), self.v_max, *(c.rate_limits() for c in contacts)])
         return self._layout
 
     # --- the step ---------------------------------------------------------------------------
@@ -366,16 +368,10 @@ class SeikoQP:
         if not solution.ok:
             self._x = np.zeros(problem.n)
             return StepResult(False, solution.status, solution.message, solution.iterations, timings)
-        x = solution.x.copy()
-        # The QP already enforces these bounds up to its tolerance; clamp so that the
-        # integrated state never leaves them by a rounding error.
-        nb, nv = self.nb, self.nv
-        x[nb:nv] = np.minimum(np.maximum(x[nb:nv], -self.v_max), self.v_max)
-        variables = self._layout.variables
-        for contact, columns in zip(variables.contacts, variables.slices):
-            rate = contact.rate_limits()
-            x[columns] = np.minimum(np.maximum(x[columns], -rate), rate)
-        self._x = x
+        # The QP already enforces the joint velocity and wrench rate limits up to its tolerance;
+        # clamp so that the integrated state never leaves them by a rounding error.
+        limit = self._step_limit
+        self._x = np.minimum(np.maximum(solution.x, -limit), limit)
         return StepResult(True, solution.status, solution.message, solution.iterations, timings)
 
     def integrate(self, dt: float, scale: float = 1.0) -> None:

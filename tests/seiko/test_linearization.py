@@ -1,0 +1,50 @@
+"""``linearize``: the residual it reads back from the derivative pass is the static residual."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from seiko.contact import EffectorState
+from seiko.equilibrium import ExternalForces, static_residual
+from seiko.linearization import Variables, linearize
+from seiko.robot import Robot
+
+
+def contact(talos_preset, talos_robot: Robot, name: str, wrench: list[float]) -> EffectorState:
+    spec = talos_preset.effector(name)
+    state = EffectorState(spec, talos_robot.frame_id(spec.frame))
+    state.enabled = True
+    state.wrench = np.asarray(wrench, dtype=float)
+    return state
+
+
+def test_the_residual_is_the_static_torque_of_every_wrench_on_the_robot(talos_preset, talos_robot: Robot):
+    """Feet (planes), a hand (a point force in a tilted contact frame) and a base payload."""
+    model = talos_robot.model
+    rng = np.random.default_rng(11)
+    delta = np.concatenate((rng.normal(scale=0.1, size=6), rng.normal(scale=0.2, size=talos_robot.nj)))
+    q = pin.integrate(model, talos_robot.q_default, delta)
+    feet = [
+        contact(talos_preset, talos_robot, "left_foot", [12.0, -4.0, 430.0, 5.0, -3.0, 0.5]),
+        contact(talos_preset, talos_robot, "right_foot", [-8.0, 6.0, 410.0, -2.0, 4.0, -0.7]),
+    ]
+    hand = contact(talos_preset, talos_robot, "left_hand", [10.0, -20.0, 80.0])
+    hand.contact_rotation = pin.rpy.rpyToMatrix(0.3, -1.2, 0.4)
+    contacts = [*feet, hand]
+    base_wrench = np.array([10.0, -20.0, -80.0, 4.0, -5.0, 6.0])
+    variables = Variables.of(talos_robot.nv, 6, contacts)
+    data = model.createData()
+    lin = linearize(
+        model, data, q, 0.002, variables, {c.name: c for c in contacts}, ExternalForces(model),
+        talos_robot.mass, base_wrench,
+    )
+
+    reference = model.createData()
+    pin.framesForwardKinematics(model, reference, q)
+    fext = ExternalForces(model)
+    fext.set_contacts(reference, contacts)
+    fext.add_world_at_joint(1, reference.oMi[1].rotation, base_wrench)
+    expected = static_residual(model, reference, q, fext)
+    assert np.abs(expected).max() > 10.0  # a loaded state, not a zero vector
+    assert np.allclose(lin.r0, expected, atol=1e-9)
