@@ -106,24 +106,44 @@ def rejections(statuses: list[dict]) -> dict[str, int]:
     return counts
 
 
+def uncommanded_stretches(statuses: list[dict]) -> list[float]:
+    """The lengths (s, robot time) of the stretches in which the operator did not drive the robot."""
+    stretches, since = [], None
+    for status in statuses:
+        if not Deployment.commanded(status):
+            since = status["t"] if since is None else since
+        elif since is not None:
+            stretches.append(status["t"] - since)
+            since = None
+    if since is not None:
+        stretches.append(statuses[-1]["t"] - since)
+    return stretches
+
+
 def run_lossy(deployment: Deployment, sweep: Path, seconds: float) -> Run:
     deployment.start(LOSSY, sweep)
     started = time.monotonic()
     time.sleep(seconds)
+    # The run ends with the operator in control: after a lapse it asks for the lease again.
+    wait_for(deployment.commanded_now, 15.0, "the operator in control at the end", list(deployment.processes.values()))
     stopping = time.monotonic()
     run = deployment.stop()
     window = [s for s in run.robot_statuses if started < s["t"] < stopping]
-    # A lossy link may starve the robot of commands for its 0.5 s timeout now and then: the
-    # targets then freeze (the safe reaction) and resume; control must hold nearly all the time.
-    commanded = [Deployment.commanded(s) for s in window]
-    assert window and sum(commanded) >= 0.9 * len(commanded), [s["state"] for s in window]
+    # A lossy link may starve the robot of commands for its 0.5 s timeout now and then (the
+    # targets freeze, the safe reaction, and resume) and, when the transport's retransmissions
+    # back off past the 2 s lease timeout, end the lease: the operator then asks for it again.
+    # Control must hold most of the time and come back within the timeout and a re-acquire.
+    lapses = [(s["state"], s["lease_holder"], s["events"]) for s in window if not Deployment.commanded(s)]
+    assert window and sum(map(Deployment.commanded, window)) >= 0.6 * len(window), lapses
+    assert max(uncommanded_stretches(window), default=0.0) < 2.0 + 2.0, lapses
     return run
 
 
 @pytest.mark.parametrize("transport", ["tls", "quic"])
 def test_delay_jitter_and_loss_keep_the_references_feasible_smooth_and_in_order(deployment: Deployment, sweep, transport):
     """50 ± 20 ms each way and 5 % loss: TCP segments retransmitted (TLS) or UDP datagrams
-    dropped (QUIC). The operator keeps control (short freezes at most), never a fault."""
+    dropped (QUIC). The operator keeps control (short freezes, at worst a lease lapse it recovers
+    from), never a fault."""
     deployment.transport = transport
     run = run_lossy(deployment, sweep, seconds=8.0)
 
