@@ -13,7 +13,8 @@ recomputes from the model alone (its own Pinocchio data, no QP internals):
   ``|CoP_y|/Y`` (planes) and the yaw-torque bounds;
 - contact pose drift from the pose stored when the contact was made;
 - on flat ground (every contact normal vertical), the centre of mass over the support polygon
-  of the contacts with at least ``com_margin`` to spare (``seiko.support``).
+  of the contacts as made (the drift check bounds how far they moved since) with at least
+  ``com_margin`` to spare (``seiko.support``).
 
 Wrench conventions: planes ``[f; τ]`` in the contact frame; points, the force in world axes.
 The robot service calls ``check`` before publishing every reference.
@@ -31,7 +32,7 @@ from seiko.contact import plane_stability_matrix
 from seiko.equilibrium import ExternalForces
 from seiko.preset import EffectorSpec
 from seiko.robot import Robot
-from seiko.support import is_flat, support_points, support_polygon
+from seiko.support import SupportPolygon, is_flat, support_points, support_polygon
 
 @dataclass(frozen=True)
 class Tolerances:
@@ -124,6 +125,7 @@ class FeasibilityChecker:
         self._matrices: dict[str, np.ndarray] = {}
         self._frame_ids: dict[str, int] = {}
         self._fext = ExternalForces(self.model)
+        self._polygon: tuple[tuple, SupportPolygon] | None = None
 
     def check(
         self, q: np.ndarray, tau: np.ndarray, contacts: list[ContactSample], base_wrench: np.ndarray | None = None
@@ -152,7 +154,7 @@ class FeasibilityChecker:
                 self._fext.add_local(frame, placement.rotation.T @ wrench)
                 local = contact.rotation.T @ wrench
             margins.append(self._contact_margins(contact, local, placement, violations))
-            supports.append((spec, placement.translation, placement.rotation if spec.is_plane else contact.rotation))
+            supports.append(self._support_pose(contact, placement))
         com_margin = self._com_margin(q, supports, violations)
         if base_wrench is not None and robot.floating_base and np.any(base_wrench):
             if base_wrench.shape != (6,) or not np.all(np.isfinite(base_wrench)):
@@ -198,13 +200,32 @@ class FeasibilityChecker:
         if not self.robot.floating_base or not supports or not is_flat([rotation[:, 2] for _, _, rotation in supports]):
             return np.inf
         com = pin.centerOfMass(self.model, self.data, q, False)
-        margin = support_polygon(support_points(supports)).margin(com)
+        margin = self._support_polygon(supports).margin(com)
         if margin < self.com_margin - self.tolerances.com_margin:
             violations.append(
                 f"centre of mass {margin * 1e3:.1f} mm inside the support polygon, "
                 f"less than the {self.com_margin * 1e3:.0f} mm margin"
             )
         return margin
+
+    @staticmethod
+    def _support_pose(contact: ContactSample, placement: pin.SE3) -> tuple[EffectorSpec, np.ndarray, np.ndarray]:
+        """Where a contact supports the robot: as made when the sample says where (the drift
+        check bounds the difference), else where its frame is."""
+        spec = contact.spec
+        if spec.is_plane:
+            position = placement.translation if contact.target_position is None else contact.target_position
+            rotation = placement.rotation if contact.target_rotation is None else contact.target_rotation
+            return spec, position, rotation
+        return spec, placement.translation if contact.target_position is None else contact.target_position, contact.rotation
+
+    def _support_polygon(self, supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]]) -> SupportPolygon:
+        """The polygon of ``supports``, rebuilt only when they change (contacts made as they
+        stand keep theirs from tick to tick)."""
+        key = tuple((spec.name, np.asarray(p, dtype=float).tobytes(), np.asarray(r, dtype=float).tobytes()) for spec, p, r in supports)
+        if self._polygon is None or self._polygon[0] != key:
+            self._polygon = (key, support_polygon(support_points(supports)))
+        return self._polygon[1]
 
     def _contact_margins(
         self, contact: ContactSample, local: np.ndarray, placement: pin.SE3, violations: list[str]

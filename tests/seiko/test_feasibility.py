@@ -82,3 +82,16 @@ def test_friction_is_checked_on_coulombs_cone_with_the_safety_factor(talos):
     inside = with_tangential(0.7 * mu_c * fn, 0.7 * mu_c * fn)  # ‖f_t‖ = 0.99 μ_c f_n
     assert not any("Coulomb" in v for v in inside.violations)
     assert inside.contacts[0].friction_ratio == pytest.approx(np.hypot(0.7, 0.7))
+
+
+def test_the_centre_of_mass_is_checked_over_the_support_as_made(talos):
+    """The polygon follows the contacts: feet said to be made 30 cm ahead leave the CoM behind
+    their support (and moved); said where they are again, the check passes again."""
+    checker = FeasibilityChecker(talos.robot, com_margin=talos.preset.support.com_margin)
+    q, tau, base = talos.seiko.q, talos.seiko.tau, samples(talos)
+    assert checker.check(q, tau, base).com_margin > talos.preset.support.com_margin
+    ahead = [dataclasses.replace(s, target_position=s.target_position + [0.3, 0.0, 0.0]) for s in base]
+    report = checker.check(q, tau, ahead)
+    assert report.com_margin < 0.0
+    assert any("centre of mass" in v for v in report.violations)
+    assert checker.check(q, tau, base).feasible
