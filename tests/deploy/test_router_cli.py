@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import signal
-import time
 from pathlib import Path
 
 import pytest
@@ -31,9 +30,10 @@ def test_the_router_routes_between_two_clients_and_stops_on_a_signal(tmp_path: P
         publisher, subscriber = client(endpoint), client(endpoint)
         received: list[str] = []
         subscriber.declare_subscriber("seiko/robot/status", lambda sample: received.append(sample.payload.to_string()))
-        time.sleep(0.3)
-        publisher.put("seiko/robot/status", "through the router")
-        wait_for(lambda: received, 2.0, "the publication")
+        # Until the router has the subscription: a publication before it is not routed.
+        wait_for(lambda: publisher.put("seiko/robot/status", "through the router") or received, 20.0,
+                 "the publication through the router", [router], period=0.1)
+        assert received[0] == "through the router"
         assert "link from tcp/127.0.0.1" in router.log()  # each client's link is logged
         for session in (publisher, subscriber):
             session.close()

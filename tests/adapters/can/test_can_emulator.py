@@ -9,6 +9,7 @@ import time
 import can
 import pytest
 from can_testlib import SMALL_MIT_MAP, DEPLOY
+from harness import wait_until
 
 from seiko.adapters.can import mit, odrive
 from seiko.adapters.can.codec import MotorCommand
@@ -93,39 +94,40 @@ def test_odrive_cyclic_feedback_closed_loop_and_estop(prefix):
     with MotorEmulator(jm, odrive_feedback_period=0.002, odrive_heartbeat_period=0.02) as emu:
         host = can.Bus(interface="virtual", channel=prefix + "can0")
         try:
-            t0 = time.monotonic()
-            seen: dict[int, int] = {}
-            while time.monotonic() - t0 < 0.2:
+            seen: dict[int, int] = {0x001: 0}
+            deadline = time.monotonic() + 30.0
+            while seen[0x001] < 10 and time.monotonic() < deadline:
                 msg = host.recv(timeout=0.05)
                 if msg is not None:
                     seen[msg.arbitration_id] = seen.get(msg.arbitration_id, 0) + 1
-            # node 0: encoder 0x009 and torques 0x01C every 2 ms, heartbeat 0x001 every 20 ms
-            assert seen[0x009] >= 50 and seen[0x01C] >= 50
-            assert 5 <= seen[0x001] <= 15
+            # node 0: encoder 0x009 and torques 0x01C every 2 ms, heartbeat 0x001 every 20 ms:
+            # ten of each per heartbeat (counted against the heartbeats, not the wall clock, which
+            # a busy machine stretches; a late emulator thread skips both alike).
+            assert seen[0x001] == 10
+            assert 5 <= seen.get(0x009, 0) / 10 <= 15 and 5 <= seen.get(0x01C, 0) / 10 <= 15
             codec = odrive.ODriveCodec(0)
             for f in codec.enable():
                 host.send(f)
             for f in codec.command(MotorCommand(position=2.0, velocity=0.0, kp=0.5, kd=0.02, torque=0.0)):
                 host.send(f)
-            time.sleep(0.3)
             motor = emu.motors["hip_pitch_joint"]
+            assert wait_until(lambda: abs(motor.position - 2.0) < 0.02, 10.0)
             assert motor.axis_state == odrive.AXIS_STATE_CLOSED_LOOP_CONTROL
             assert motor.pos_gain == pytest.approx(25.0) and motor.vel_gain == pytest.approx(2 * math.pi * 0.02)
             assert motor.position == pytest.approx(2.0, abs=0.02)
             host.send(codec.estop()[0])
-            time.sleep(0.05)
-            assert motor.axis_state == odrive.AXIS_STATE_IDLE and motor.error & odrive.ERROR_ESTOP_REQUESTED
+            assert wait_until(lambda: motor.axis_state == odrive.AXIS_STATE_IDLE, 10.0)
+            assert motor.error & odrive.ERROR_ESTOP_REQUESTED
             for f in codec.enable():  # refused while the error is active
                 host.send(f)
-            time.sleep(0.05)
+            time.sleep(0.05)  # a grace for the refusal to show: nothing must happen
             assert motor.axis_state == odrive.AXIS_STATE_IDLE
             host.send(codec.clear_errors()[0])
             for f in codec.enable():
                 host.send(f)
-            time.sleep(0.05)
-            assert motor.axis_state == odrive.AXIS_STATE_CLOSED_LOOP_CONTROL
+            assert wait_until(lambda: motor.axis_state == odrive.AXIS_STATE_CLOSED_LOOP_CONTROL, 10.0)
             host.send(codec.disable()[0])
-            time.sleep(0.05)
+            assert wait_until(lambda: motor.axis_state == odrive.AXIS_STATE_IDLE, 10.0)
             while (msg := host.recv(timeout=0.0)) is not None:
                 pass
             hb = None

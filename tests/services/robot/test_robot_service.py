@@ -207,10 +207,16 @@ def test_a_measured_wrench_on_a_free_hand_moves_it_by_admittance(stack):
     assert risen > 0.03  # 0.003 (m/s)/N x 20 N for ~2 s after the fade-in
     client.session.put(stack.keys.wrench("tail"), Wrench(sensor.header(Kind.WRENCH), WrenchFrame.WORLD, np.zeros(6)).encode())
     assert rejected(client, "wrench for unknown effector 'tail'")
-    time.sleep(1.0)  # the push stopped: so does the hand
-    settled = client.latest_status().effector("right_hand").position[2]
-    time.sleep(1.0)
-    assert abs(client.latest_status().effector("right_hand").position[2] - settled) < 2e-3
+    # The push stopped: so does the hand (moves less than 2 mm over a second of robot time).
+    heights: list[tuple[float, float]] = []
+
+    def at_rest() -> bool:
+        status = client.latest_status()
+        heights.append((status.header.stamp, status.effector("right_hand").position[2]))
+        recent = [z for t, z in heights if t > heights[-1][0] - 1.0]
+        return heights[-1][0] - heights[0][0] > 1.0 and max(recent) - min(recent) < 2e-3
+
+    assert wait_until(at_rest, 30.0, period=0.05), heights[-20:]
 
 
 def test_a_pose_command_for_a_contact_is_rejected_and_never_moves_it_after_release(stack):
