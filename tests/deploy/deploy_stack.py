@@ -121,6 +121,8 @@ def wait_for(predicate, timeout: float, what: str, processes: list[Process] = ()
         for process in processes:
             assert process.alive(), f"{process.log_path.stem} exited while waiting for {what}:\n{process.log()[-3000:]}"
         time.sleep(period)
+    if predicate():  # a test process starved past the deadline still sees what happened meanwhile
+        return
     raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
 
 

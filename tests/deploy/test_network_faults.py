@@ -175,8 +175,10 @@ def test_a_partition_freezes_the_targets_and_the_healed_link_resumes_control(dep
     assert not any(f"operator {OPERATOR} lost" in e for s in ridden for e in s["events"])
 
     partition = relay.command("partition")["t"]
-    wait_for(lambda: any("operator op lost" in e for s in deployment.robot_statuses() for e in s["events"]),
-             5.0, "the robot to lose the operator", list(deployment.processes.values()))
+    # How soon the robot lost the operator is asserted below from its own statuses' times; this
+    # wait only has to see it happen, and a busy machine may deliver the statuses late.
+    wait_for(lambda: any(f"operator {OPERATOR} lost" in e for s in deployment.robot_statuses() for e in s["events"]),
+             20.0, "the robot to lose the operator", list(deployment.processes.values()))
     time.sleep(1.0)  # partitioned for ~2 s in all: longer than the lease, on both sides
     heal = relay.command("heal")["t"]
     wait_for(deployment.commanded_now, 15.0, "control to resume",
