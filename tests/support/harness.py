@@ -48,6 +48,15 @@ def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
     return bool(predicate())
 
 
+def keep_lease(client: OperatorClient, status: Status | None) -> None:
+    """What the operator's ``LeaseKeeper`` does, for a test's bare client: a test process starved
+    by a busy machine can stay silent past the robot's 2 s lease timeout, and the robot then
+    ends its lease (rightly); once a status stamped after the grant says so, take it back."""
+    if status is not None and status.header.stamp > client.lease_stamp and not client.holds_its_lease(status):
+        client.drop_lease()
+        assert client.acquire(timeout=10.0), "the lease could not be taken back"
+
+
 def rejected(client: OperatorClient, *fragments: str, seen: list[str] | None = None, timeout: float = 20.0) -> bool:
     """Whether, for each of ``fragments``, a rejection whose reason contains it comes on the
     client's status within ``timeout`` s. They are looked for together (one status may carry

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from harness import free_port
+from harness import free_port, keep_lease
 
 from seiko.contact import ContactPhase
 from seiko.protocol import EffectorCommand, JointState, PoseMode, Reference
@@ -65,6 +65,7 @@ def _run(stack, tmp_path, gateway) -> None:
         """Stream the lift once the foot is released; done when the reference has it 4.5 cm up."""
         nonlocal foot
         status = client.latest_status()
+        keep_lease(client, status)
         if foot is None and status and status.effector("lf_foot").phase is ContactPhase.DISABLED:
             foot = status.effector("lf_foot")
         commands = []
@@ -88,6 +89,7 @@ def _run(stack, tmp_path, gateway) -> None:
         """The foot is up and the motors have caught up: the last 50 states move < 1 mrad and sit
         where the last reference puts them. (On a loaded machine a late reply can put a joint in
         damping for a moment, where it also stands still: it must then catch up again.)"""
+        keep_lease(client, client.latest_status())
         client.send_effectors([EffectorCommand("lf_foot", PoseMode.ABSOLUTE, False, foot.position + [0, 0, 0.05], foot.orientation)])
         recent = [state.positions for state in states[-50:]]
         return len(recent) == 50 and np.ptp(np.array(recent), axis=0).max() < 1e-3 and tracking_error() < 0.03
