@@ -65,31 +65,40 @@ def hand_command(position, orientation) -> EffectorCommand:
     return EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, np.asarray(position, float), np.asarray(orientation, float))
 
 
-def moves_the_hand(stack: Stack, client: OperatorClient, seconds: float = 1.0, offset=(0.0, 0.0, 0.05)) -> bool:
-    """Acquire, command the left hand 5 cm away: does it move 1 cm within ``seconds`` of robot
-    time from the first status that shows the robot running on the commands? (Before that, the
-    commands are still on their way: a starved test process, not the robot.)"""
-    if not client.acquire(timeout=5.0):
-        return False
+def assert_moves_the_hand(stack: Stack, client: OperatorClient, context: str = "", seconds: float = 1.0, offset=(0.0, 0.0, 0.05)) -> None:
+    """Acquire, command the left hand 5 cm away: it moves 1 cm within ``seconds`` of robot time
+    from the first status that shows the robot running on this lease's commands. (Before that
+    status, the commands are still on their way: a starved test process, not the robot; the
+    acquire may take as long as the operator's own 15 s wait for a reply.)"""
+    assert client.acquire(timeout=15.0), f"the lease was not granted again {context}"
     status = client.latest_status()
     start = status.effector("left_hand")
     command = [hand_command(start.position + np.asarray(offset), start.orientation)]
     began = None
 
+    def on_this_lease(now) -> bool:
+        return now.header.stamp > client.lease_stamp and now.lease_holder == client.identity and now.state == "running"
+
     def moved() -> bool:
         nonlocal began
         client.send_effectors(command)
         now = client.latest_status()
-        if began is None and now.state == "running":
+        if began is None and on_this_lease(now):
             began = robot_time(client)
         return np.linalg.norm(now.effector("left_hand").position - start.position) > 0.01 or (
             began is not None and robot_time(client) - began > seconds
         )
 
     stack.wait_until(moved, timeout=30.0, period=0.01)
-    ok = np.linalg.norm(client.latest_status().effector("left_hand").position - start.position) > 0.01
+    final = client.latest_status()
+    travel = np.linalg.norm(final.effector("left_hand").position - start.position)
     client.release()
-    return ok
+    assert travel > 0.01, (
+        f"the hand moved {travel * 1e3:.1f} mm {context} ("
+        + (f"in {seconds} s of robot time from the first status running on the lease" if began is not None
+           else f"no status running on the lease within 30 s; the last: {final.state}, holder {final.lease_holder!r}")
+        + ")"
+    )
 
 
 def assert_references_sound(references) -> None:
@@ -126,7 +135,7 @@ def test_huge_wrenches_are_rejected_and_never_disable_the_robot(stack):
         session.put(stack.keys.wrench("left_hand"), Wrench(raw_header(Kind.WRENCH, "sensor", i + 1), WrenchFrame.WORLD, wrench).encode())
         time.sleep(0.005)
     assert rejected(alice, "wrench component above", "wrench beyond 1000 N")
-    assert moves_the_hand(stack, alice)
+    assert_moves_the_hand(stack, alice)
     assert alice.latest_status().state in ("running", "frozen")
     assert_references_sound(recorder.snapshot())
 
@@ -140,7 +149,7 @@ def test_a_client_without_a_liveliness_token_is_refused_the_lease(stack):
     request = ControlRequest(raw_header(Kind.CONTROL_REQUEST, "ghost"), ControlAction.ACQUIRE)
     replies = [ControlReply.decode(r.ok.payload.to_bytes()) for r in ghost_session.get(stack.keys.control, payload=request.encode(), timeout=2.0) if r.ok]
     assert replies and not replies[0].granted and "liveliness" in replies[0].reason and replies[0].lease == 0
-    assert moves_the_hand(stack, alice)
+    assert_moves_the_hand(stack, alice)
 
 
 def test_the_holders_name_without_its_token_commands_nothing(stack):
@@ -162,8 +171,8 @@ def test_the_holders_name_without_its_token_commands_nothing(stack):
     session.put(keys.cmd_contacts, guessed.encode())
     assert rejected(alice, "cmd/contacts from alice: wrong lease token")
     assert alice.latest_status().effector("right_foot").phase is not ContactPhase.DISABLING
-    alice.holding_lease = False  # so that moves_the_hand asks again: the same token comes back
-    assert moves_the_hand(stack, alice)
+    alice.holding_lease = False  # so that assert_moves_the_hand asks again: the same token comes back
+    assert_moves_the_hand(stack, alice)
 
 
 @pytest.mark.parametrize("stamp, fragment", [
@@ -180,7 +189,7 @@ def test_stamps_that_are_not_times_or_from_the_future_are_rejected(stack, stamp,
     header.stamp = stamp
     alice.session.put(stack.keys.cmd_effectors, EffectorCommands(header, [hand_command(hand.position, hand.orientation)]).encode())
     assert rejected(alice, fragment)
-    assert moves_the_hand(stack, alice)
+    assert_moves_the_hand(stack, alice)
     assert_references_sound(recorder.snapshot())
     stack.processes[0].stop()
     summary = json.loads((stack.tmp / "robot.json").read_text(), parse_constant=_not_json)  # no NaN
@@ -371,7 +380,7 @@ def test_after_any_message_sequence_the_operator_regains_control(shared_stack, a
     session = stack.session()
     for kind, target, value in attacks:
         attack(stack, session, kind, target, value)
-    assert moves_the_hand(stack, alice), f"control not regained after {attacks}"
+    assert_moves_the_hand(stack, alice, f"after {attacks}")
     assert_references_sound(stack.references.snapshot())
     assert stack.processes[0].alive()
 
