@@ -213,11 +213,10 @@ class FeasibilityChecker:
         """Where a contact supports the robot: as made when the sample says where (the drift
         check bounds the difference), else where its frame is."""
         spec = contact.spec
-        if spec.is_plane:
-            position = placement.translation if contact.target_position is None else contact.target_position
-            rotation = placement.rotation if contact.target_rotation is None else contact.target_rotation
-            return spec, position, rotation
-        return spec, placement.translation if contact.target_position is None else contact.target_position, contact.rotation
+        position = placement.translation if contact.target_position is None else contact.target_position
+        if not spec.is_plane:
+            return spec, position, contact.rotation
+        return spec, position, placement.rotation if contact.target_rotation is None else contact.target_rotation
 
     def _support_polygon(self, supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]]) -> SupportPolygon:
         """The polygon of ``supports``, rebuilt only when they change (contacts made as they

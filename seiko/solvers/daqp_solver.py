@@ -8,8 +8,8 @@ solve, so a re-solve usually needs only a few active-set iterations.
 Most of a warm solve is ``update`` re-deriving DAQP's least-distance form (the Cholesky factor
 of ``P`` and every constraint row mapped through it), not the iterations. DAQP's equality
 reduction first eliminates the equality rows (the base equilibrium and the contact holds, 18 of
-Talos' 46 variables with two plane feet): that halves ``update`` on SEIKO's problems (~60 → ~30 µs
-for Talos), with the same solution within the solver's tolerance.
+Talos' 46 variables with two plane feet): measured side by side, that takes the Talos solve from
+~106 to ~80 µs, with the same solution within the solver's tolerance.
 """
 
 from __future__ import annotations
