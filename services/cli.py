@@ -3,13 +3,18 @@
 Each subcommand lives in its own module with ``add_arguments(parser)`` and ``main(args) -> int``;
 ``SUBCOMMANDS`` lists them. A ``UsageError`` from a subcommand (``seiko.services.usage``) ends
 it with one line, ``seiko <command>: <message>``, and exit code 2.
+
+``kill -USR1 <pid>`` makes any ``seiko`` process write every thread's stack to its stderr and
+carry on: where a process that seems stuck is.
 """
 
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import importlib
 import logging
+import signal
 import sys
 
 SUBCOMMANDS = [
@@ -42,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:
         return run_subcommand(argv)
     except KeyboardInterrupt:

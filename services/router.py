@@ -17,12 +17,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import threading
 
 import zenoh
 
 from seiko.services import session as zsession
+from seiko.stop_signals import stop_on_signals
 
 log = logging.getLogger("seiko.router")
 
@@ -44,8 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop_on_signals(stop)
     config = zsession.config_from_arguments(args)
     config.insert_json5("mode", json.dumps("router"))
     session = zsession.open_config(config)

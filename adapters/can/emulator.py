@@ -50,7 +50,6 @@ import argparse
 import logging
 import math
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -65,6 +64,7 @@ from seiko.adapters.can import mit, odrive
 from seiko.adapters.can.codec import MotorCommand
 from seiko.adapters.can.joint_map import ChannelConfig, JointMap, JointSpec, load_joint_map
 from seiko.adapters.can.link import CAN_ERR_BUSOFF, CAN_ERR_RESTARTED
+from seiko.stop_signals import stop_on_signals
 
 log = logging.getLogger(__name__)
 
@@ -524,8 +524,7 @@ def main(argv: list[str] | None = None) -> int:
         options = {k: v for k, v in (("listen", args.listen), ("connect", args.connect)) if v}
         jm = jm.with_buses(args.interface, args.channel_prefix, **options)
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop_on_signals(stop)
     emulator = MotorEmulator(jm, physics=MotorPhysics(args.inertia, args.damping), channels=args.channels)
     if args.posture:
         from seiko.preset import load_preset

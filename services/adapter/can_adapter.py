@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import signal
 import threading
 from pathlib import Path
 
@@ -29,6 +28,7 @@ from seiko.services import session as zsession
 from seiko.services import summary as summaries
 from seiko.services import usage
 from seiko.services.loop_arguments import add_loop_arguments
+from seiko.stop_signals import stop_on_signals
 
 log = logging.getLogger("seiko.adapter")
 
@@ -53,8 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_can(args: argparse.Namespace) -> int:
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop_on_signals(stop)
     preset = usage.load_preset(args.preset)
     robot = usage.build_robot(preset)
     if not Path(args.map).is_file():

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import threading
 import time
 
@@ -18,6 +17,7 @@ from seiko.services import summary as summaries
 from seiko.services import usage
 from seiko.services.adapter import can_adapter
 from seiko.services.loop_arguments import add_loop_arguments
+from seiko.stop_signals import stop_on_signals
 
 log = logging.getLogger("seiko.adapter")
 
@@ -53,8 +53,7 @@ def main(args: argparse.Namespace) -> int:
     if args.kind == "can":
         return can_adapter.run_can(args)
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop_on_signals(stop)
     preset = usage.load_preset(args.preset)
     robot = usage.build_robot(preset)
     # Checked whatever the backend: a misspelt file is a mistake even where props do not apply.

@@ -63,6 +63,7 @@ from seiko.services import usage
 from seiko.services.launch.local_stack import free_port
 from seiko.services.monitor.dashboard import APP_ID, Dashboard, blueprint
 from seiko.services.parent_death import die_with_parent
+from seiko.stop_signals import stop_on_signals
 
 log = logging.getLogger("seiko.monitor")
 
@@ -513,8 +514,7 @@ def main(args: argparse.Namespace) -> int:
         **({"name": args.name} if args.name else {}),
     )
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop_on_signals(stop)
     server = None
     sinks: list = []
     if args.save:

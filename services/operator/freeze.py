@@ -12,13 +12,13 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import signal
 import threading
 
 from seiko.protocol import Keys
 from seiko.services import session as zsession
 from seiko.services.operator.client import OperatorClient
 from seiko.services.supervisor_key import SupervisorKeyError, read
+from seiko.stop_signals import stop_on_signals
 
 log = logging.getLogger("seiko.freeze")
 
@@ -63,8 +63,7 @@ def main(args: argparse.Namespace) -> int:
         log.error("%s", error)
         return 2
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop_on_signals(stop)
     session = zsession.open_session(args)
     client = OperatorClient(session, Keys(args.robot_id), args.name or f"supervisor-{os.getpid()}", supervisor_key=key)
     try:

@@ -23,7 +23,6 @@ import argparse
 import json
 import logging
 import os
-import signal
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -40,6 +39,7 @@ from seiko.services.operator.loop import InputSource, WallClock, run, start
 from seiko.services.operator.recorder import SessionRecorder
 from seiko.services.operator.replay_input import ReplayInput
 from seiko.services.operator.scenario_input import RobotClock, ScenarioInput
+from seiko.stop_signals import stop_on_signals
 
 if TYPE_CHECKING:
     from seiko.services.operator.gamepad import PygameController
@@ -141,8 +141,7 @@ def main(args: argparse.Namespace) -> int:
     # The input first: a misspelt scenario or input is reported before connecting to anything.
     choice = choose_input(args.input)
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop_on_signals(stop)
     config = zsession.config_from_arguments(args)
     session = zsession.open_config(config)
     client = OperatorClient(session, Keys(args.robot_id), identity, [n for n in args.effectors.split(",") if n],

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import threading
 import time
 from collections import deque
@@ -67,6 +66,7 @@ from seiko.services.robot.lease import Lease
 from seiko.services.robot.rejections import Rejections
 from seiko.services.robot.watchers import ContactPhases, JointStateWatch, OverrunBursts
 from seiko.services.supervisor_key import load_or_create
+from seiko.stop_signals import stop_on_signals
 
 log = logging.getLogger("seiko.robot")
 
@@ -745,8 +745,7 @@ def main(args: argparse.Namespace) -> int:
         supervisor_key=args.supervisor_key, spin=args.spin,
     )
     stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop_on_signals(stop)
     # The user's mistakes (a misspelt preset, a broken model, a busy port) before anything runs.
     preset = usage.load_preset(args.preset)
     robot = usage.build_robot(preset)

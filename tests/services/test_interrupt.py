@@ -69,6 +69,19 @@ def test_ctrl_c_stops_the_router(tmp_path: Path):
     assert code == 0 and "router stopped" in router.log()
 
 
+def test_sigusr1_writes_every_stack_and_the_process_carries_on(tmp_path: Path):
+    """Where a process that seems stuck is: ``kill -USR1`` dumps its threads to its log."""
+    router = Process.seiko(["router", "--listen", f"tcp/127.0.0.1:{free_port()}"], tmp_path / "router.log")
+    try:
+        assert wait_until(lambda: " up: " in router.log(), STARTUP), router.log()
+        router.popen.send_signal(signal.SIGUSR1)
+        assert wait_until(lambda: "most recent call first" in router.log(), 60.0), router.log()
+        assert 'router.py", line' in router.log() and router.popen.poll() is None, router.log()
+    finally:
+        code = interrupt(router)
+    assert code == 0 and "router stopped" in router.log()
+
+
 def loaded(process: Process, library: str) -> bool:
     """Whether ``process`` has mapped a shared library whose path contains ``library``: it is
     past the interpreter's start-up and inside ``seiko``'s main, loading its modules."""

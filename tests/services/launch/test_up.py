@@ -152,8 +152,13 @@ def test_sigkill_of_the_launcher_leaves_no_process_behind(launch, tmp_path):
     assert set(started.values()) <= set(tagged(launcher.env))
     launcher.popen.kill()
     launcher.wait(10)
-    # The children get SIGTERM from the kernel and stop cleanly, in a few seconds on a busy machine.
+    # The children get SIGTERM from the kernel and stop, in a few seconds on a busy machine; one
+    # whose shutdown hangs is ended by its own deadline (``seiko.stop_signals``), 20 s later.
     assert wait_until(lambda: not tagged(launcher.env), timeout=120.0, period=0.2), tagged(launcher.env)
+    # ... and none needed it: each stopped cleanly (a forced one wrote its stacks to its log).
+    logs = Path(re.search(r"logs in (\S+)", launcher.output()).group(1))
+    forced = {log.stem: log.read_text()[-6000:] for log in logs.glob("*.log") if "Timeout (" in log.read_text()}
+    assert not forced, forced
 
 
 def test_the_can_emulator_stack_comes_up_and_stops_whole(launch, tmp_path):
