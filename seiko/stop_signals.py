@@ -20,6 +20,9 @@ import signal
 import threading
 
 SHUTDOWN_GRACE = 20.0  # s: well above the slowest clean shutdown seen (a CAN adapter's, ~2 s)
+# The process's standard error as a descriptor: the log a launcher reads, whatever ``sys.stderr``
+# has become meanwhile (a capture without a descriptor, in tests that call a ``main``).
+STDERR = 2
 
 
 def stop_on_signals(stop: threading.Event, grace: float = SHUTDOWN_GRACE) -> None:
@@ -33,7 +36,7 @@ def stop_on_signals(stop: threading.Event, grace: float = SHUTDOWN_GRACE) -> Non
     def request(_signum: int, _frame: object) -> None:
         nonlocal armed
         if not armed:  # later signals do not push the deadline back
-            faulthandler.dump_traceback_later(grace, exit=True)
+            faulthandler.dump_traceback_later(grace, exit=True, file=STDERR)
             armed = True
         stop.set()
 

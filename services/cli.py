@@ -17,6 +17,8 @@ import logging
 import signal
 import sys
 
+from seiko.stop_signals import STDERR
+
 SUBCOMMANDS = [
     # (name, module, help)
     ("retarget", "seiko.services.tools.retarget", "run a scenario offline and print a summary"),
@@ -47,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    faulthandler.register(signal.SIGUSR1, file=STDERR, all_threads=True)
     try:
         return run_subcommand(argv)
     except KeyboardInterrupt:
