@@ -66,9 +66,10 @@ from seiko.wire import (
     wire_struct,
 )
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 DEFAULT_ROBOT_ID = "robot"
 MAX_NAME = 256  # bytes of a sender or effector name
+MAX_APPLIED = 1024  # entries of a status's ``applied``: 25 ticks of 40 messages each
 
 
 # --- key expressions -------------------------------------------------------------------------
@@ -434,6 +435,10 @@ class Status:
     ``effectors[].holder``).
     ``rejections``: ``(reason, count)`` of the commands refused since the previous status.
     ``ratios``: the most saturated constraints ``(name, value in [0, 1])``.
+    ``applied``: ``(sender, seq, tick)`` of every operator message the loop acted on since the
+    previous status (effector, contact and base wrench commands; the newest ``MAX_APPLIED``):
+    the tick whose reference first reflects it, the ``ticks`` count of that tick. What a
+    recorded session needs to be replayed at the robot's timing, not the operator's.
     """
 
     header: Header
@@ -452,6 +457,7 @@ class Status:
     faults: list[str]
     rejections: list[tuple[str, int]]
     events: list[str]
+    applied: list[tuple[str, int, int]] = field(default_factory=list)
 
     SCHEMA = Schema(
         Field("state", Str()),
@@ -469,6 +475,7 @@ class Status:
         Field("faults", List(Str(), 1024)),
         Field("rejections", List(Tuple(Str(), U32), 256)),
         Field("events", List(Str(), 1024)),
+        Field("applied", List(Tuple(Str(MAX_NAME), U64, U64), MAX_APPLIED)),
     )
 
     def effector(self, name: str) -> EffectorStatus:

@@ -4,13 +4,14 @@
 offline (``seiko.replay``) and ``seiko operator --input replay:FILE.jsonl`` over Zenoh. The
 format, one JSON object per line::
 
-    {"format": "seiko-session", "version": 1, "robot_id": "robot", "preset": "talos",
+    {"format": "seiko-session", "version": 2, "robot_id": "robot", "preset": "talos",
      "rate_hz": 500.0, "operator": "alice", "input": "keyboard", "clock": "wall",
      "started": 1767000000.25, "robot_ticks": 5120}
-    {"t": 0.01, "effectors": [{"name": "left_hand", "mode": "absolute",
-                               "position": [0.3, 0.2, 1.0], "orientation": [0.0, 0.0, 0.0, 1.0]}]}
-    {"t": 1.52, "contact": "left_hand", "action": "enable"}
-    {"t": 2.00, "base_wrench": [0.0, 0.0, -50.0, 0.0, 0.0, 0.0], "frame": "world"}
+    {"t": 0.01, "seq": 7, "effectors": [{"name": "left_hand", "mode": "absolute",
+                                         "position": [0.3, 0.2, 1.0], "orientation": [0.0, 0.0, 0.0, 1.0]}]}
+    {"t": 0.05, "applied": [[7, 5126]]}
+    {"t": 1.52, "seq": 160, "contact": "left_hand", "action": "enable"}
+    {"t": 2.00, "seq": 210, "base_wrench": [0.0, 0.0, -50.0, 0.0, 0.0, 0.0], "frame": "world"}
     {"t": 3.10, "push": "right_hand", "wrench": [20.0, 0.0, 0.0, 0.0, 0.0, 0.0]}
 
 - The first line is the header: the robot (id, preset name, control rate — what a replay runs
@@ -25,7 +26,14 @@ format, one JSON object per line::
   ``none | absolute | relative``; ``clutch``, ``linear_velocity``, ``angular_velocity`` and
   ``normal_force_rate`` may be left out when false or zero), ``contact`` with ``action``
   (``enable | disable | push_on | push_off``), ``base_wrench`` with ``frame``
-  (``world | base``) or ``push`` with ``wrench`` (``sim/push/<effector>``, world).
+  (``world | base``) or ``push`` with ``wrench`` (``sim/push/<effector>``, world). ``seq`` is
+  the message's wire sequence number (pushes, which the robot service never sees, have none).
+- ``applied`` lines say when the robot acted on those messages: ``[seq, tick]`` pairs from its
+  status (``Status.applied``), the tick whose reference first reflected each (the robot's
+  ``ticks`` count; ``robot_ticks`` is the same count at t = 0). A replay applies a message at
+  its tick where one is known — at the robot's timing, so that it reproduces the references
+  while the robot moves, not only once it rests — and at ``t`` where none is (a status lost on
+  the way, a version 1 file).
 
 Why JSON lines rather than the wire bytes: the wire header's lease token, sequence number and
 send stamp are void on a replay anyway (a replay gets its own lease and stamps); a line a
@@ -36,6 +44,7 @@ to the same float, so the replay gets the operator's numbers bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -47,7 +56,8 @@ from seiko.contact import ContactAction
 from seiko.protocol import EffectorCommand, PoseMode, WrenchFrame
 
 FORMAT = "seiko-session"
-VERSION = 1
+VERSION = 2
+READS = (1, 2)  # version 1: no seq, no applied lines
 CLOCKS = ("robot", "wall")
 _FRAMES = {"world": WrenchFrame.WORLD, "base": WrenchFrame.LOCAL}
 
@@ -76,6 +86,8 @@ class EffectorsMessage:
 
     t: float
     commands: tuple[EffectorCommand, ...]
+    seq: int | None = None  # the wire message's
+    tick: int | None = None  # the robot tick that applied it, when known (``applied``)
 
 
 @dataclass(frozen=True)
@@ -85,6 +97,8 @@ class ContactMessage:
     t: float
     effector: str
     action: ContactAction
+    seq: int | None = None
+    tick: int | None = None
 
 
 @dataclass(frozen=True)
@@ -94,6 +108,8 @@ class BaseWrenchMessage:
     t: float
     wrench: tuple[float, ...]
     frame: WrenchFrame = WrenchFrame.WORLD
+    seq: int | None = None
+    tick: int | None = None
 
 
 @dataclass(frozen=True)
@@ -163,7 +179,13 @@ def message_line(message: Message) -> str:
         body = {"base_wrench": _vector(message.wrench), "frame": frame}
     else:
         body = {"push": message.effector, "wrench": _vector(message.wrench)}
-    return json.dumps({"t": float(message.t), **body})
+    seq = {"seq": message.seq} if getattr(message, "seq", None) is not None else {}
+    return json.dumps({"t": float(message.t), **seq, **body})
+
+
+def applied_line(t: float, entries: list[tuple[int, int]]) -> str:
+    """The robot's ``[seq, tick]`` of messages it acted on, as a line (no newline)."""
+    return json.dumps({"t": float(t), "applied": [[int(seq), int(tick)] for seq, tick in entries]})
 
 
 # --- reading -------------------------------------------------------------------------------------
@@ -182,15 +204,37 @@ def parse_recording(text: str, source: Path | None = None) -> Recording:
         raise RecordingError(f"{where}: empty: no header line")
     header = _header(_object(lines[0][1], f"{where}:{lines[0][0]}"), f"{where}:{lines[0][0]}")
     messages: list[Message] = []
+    ticks: dict[int, int] = {}
     last = 0.0
     for number, line in lines[1:]:
         at = f"{where}:{number}"
-        message = _message(_object(line, at), at)
-        if message.t < last:
-            raise RecordingError(f"{at}: t = {message.t} goes back in time (after {last})")
-        last = message.t
-        messages.append(message)
-    return Recording(header, tuple(messages), source)
+        data = _object(line, at)
+        t = _time(data, at)
+        if t < last:
+            raise RecordingError(f"{at}: t = {t} goes back in time (after {last})")
+        last = t
+        if "applied" in data:
+            ticks.update(_applied(data["applied"], at))
+        else:
+            messages.append(_message(data, t, at))
+    return Recording(header, tuple(_with_tick(m, ticks) for m in messages), source)
+
+
+def _with_tick(message: Message, ticks: dict[int, int]) -> Message:
+    seq = getattr(message, "seq", None)
+    return dataclasses.replace(message, tick=ticks[seq]) if seq in ticks else message
+
+
+def _applied(value, at: str) -> list[tuple[int, int]]:
+    if not isinstance(value, list) or not all(
+        isinstance(pair, list) and len(pair) == 2 and all(_count(x) for x in pair) for pair in value
+    ):
+        raise RecordingError(f"{at}: field 'applied' must be a list of [seq, tick] pairs of counts")
+    return [(pair[0], pair[1]) for pair in value]
+
+
+def _count(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
 
 
 def _object(line: str, at: str) -> dict:
@@ -206,8 +250,9 @@ def _object(line: str, at: str) -> dict:
 def _header(data: dict, at: str) -> SessionHeader:
     if data.get("format") != FORMAT:
         raise RecordingError(f"{at}: not a seiko session (the first line needs \"format\": \"{FORMAT}\")")
-    if data.get("version") != VERSION:
-        raise RecordingError(f"{at}: session format version {data.get('version')!r}, this build reads {VERSION}")
+    if data.get("version") not in READS:
+        raise RecordingError(f"{at}: session format version {data.get('version')!r}, this build reads "
+                             f"{' and '.join(map(str, READS))}")
     for name in ("robot_id", "preset", "operator", "input"):
         if not isinstance(data.get(name), str):
             raise RecordingError(f"{at}: field {name!r} must be a string")
@@ -219,7 +264,7 @@ def _header(data: dict, at: str) -> SessionHeader:
     if not _number(data.get("started")):
         raise RecordingError(f"{at}: field 'started' must be a UNIX time")
     ticks = data.get("robot_ticks")
-    if ticks is not None and (not isinstance(ticks, int) or isinstance(ticks, bool) or ticks < 0):
+    if ticks is not None and not _count(ticks):
         raise RecordingError(f"{at}: field 'robot_ticks' must be a tick count or null")
     return SessionHeader(data["robot_id"], data["preset"], float(rate), data["operator"], data["input"],
                          data["clock"], float(data["started"]), ticks)
@@ -243,30 +288,37 @@ def _name(data: dict, field: str, at: str) -> str:
     return value
 
 
-def _message(data: dict, at: str) -> Message:
+def _time(data: dict, at: str) -> float:
     t = data.get("t")
     if not _number(t) or t < 0:
         raise RecordingError(f"{at}: field 't' must be a time >= 0 in seconds")
+    return float(t)
+
+
+def _message(data: dict, t: float, at: str) -> Message:
+    seq = data.get("seq")
+    if seq is not None and not _count(seq):
+        raise RecordingError(f"{at}: field 'seq' must be a sequence number")
     if "effectors" in data:
         entries = data["effectors"]
         if not isinstance(entries, list):
             raise RecordingError(f"{at}: field 'effectors' must be a list")
-        return EffectorsMessage(float(t), tuple(_effector(entry, f"{at}: effectors[{i}]") for i, entry in enumerate(entries)))
+        return EffectorsMessage(t, tuple(_effector(entry, f"{at}: effectors[{i}]") for i, entry in enumerate(entries)), seq)
     if "contact" in data:
         try:
             action = ContactAction(data.get("action"))
         except ValueError:
             choices = " | ".join(a.value for a in ContactAction)
             raise RecordingError(f"{at}: field 'action' must be one of {choices}") from None
-        return ContactMessage(float(t), _name(data, "contact", at), action)
+        return ContactMessage(t, _name(data, "contact", at), action, seq)
     if "base_wrench" in data:
         frame = data.get("frame", "world")
         if frame not in _FRAMES:
             raise RecordingError(f"{at}: field 'frame' must be world or base")
-        return BaseWrenchMessage(float(t), _floats(data, "base_wrench", 6, at), _FRAMES[frame])
+        return BaseWrenchMessage(t, _floats(data, "base_wrench", 6, at), _FRAMES[frame], seq)
     if "push" in data:
-        return PushMessage(float(t), _name(data, "push", at), _floats(data, "wrench", 6, at))
-    raise RecordingError(f"{at}: a message needs an 'effectors', 'contact', 'base_wrench' or 'push' field")
+        return PushMessage(t, _name(data, "push", at), _floats(data, "wrench", 6, at))
+    raise RecordingError(f"{at}: a message needs an 'effectors', 'contact', 'base_wrench', 'push' or 'applied' field")
 
 
 def _effector(entry, at: str) -> EffectorCommand:

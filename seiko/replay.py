@@ -2,8 +2,10 @@
 would have applied it: ``seiko retarget SESSION.jsonl``.
 
 The replay steps the retargeter at the robot's rate (the recording's ``rate_hz``) and applies
-each message at the first step at or after its time, the way the robot service's tick does
-(``seiko.services.robot.service``), in the same order:
+each message at the step of the tick the live robot applied it in, where the recording knows
+it (its ``applied`` lines, from the robot's statuses), else at the first step at or after the
+time it was sent; the way the robot service's tick does (``seiko.services.robot.service``), in
+the same order:
 
 1. contact requests, then base wrenches (a ``base`` frame one turned into world axes by the
    base orientation), in the order they were sent;
@@ -20,14 +22,16 @@ header's ``robot_ticks``, up to the retargeter's start-up fade-in), so that the 
 motions start from a faded-in solver, as the live ones did. It runs ``tail`` seconds past the
 last message, so the last motions settle.
 
-What a replay cannot reproduce: when the live commands reached the robot (the network and the
-robot's ticks decide: a replay applies them at the time the operator recorded, milliseconds
-apart), a physics simulation's measured joints and wrenches, and a robot restart during the
-session.
+Applied at the robot's ticks, a replay reproduces the live references while the robot moves,
+not only where it rests. What it cannot reproduce: the timing of a message whose tick is
+unknown (a lost status, a version 1 recording: it is applied when it was sent, milliseconds
+before the robot did), a physics simulation's measured joints and wrenches, and a robot
+restart during the session.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,7 +159,7 @@ def replay_recording(
     steps = int(np.ceil((recording.duration + tail) / dt - 1e-9)) + 1
     log = StepLog(retargeter, steps, origin)
     replayer = _Replayer(retargeter, log, timing)
-    messages = list(recording.messages)
+    messages = at_robot_ticks(recording)
     index = 0
     for k in range(steps):
         now = k * dt
@@ -166,3 +170,36 @@ def replay_recording(
         replayer.tick(now, due)
         log.step(dt)
     return log.finish(replayer.commanded)
+
+
+def at_robot_ticks(recording: Recording) -> list:
+    """The messages, each timed at the replay step of the tick that applied it live, where known.
+
+    The live robot applied a message in tick ``N`` (its status's ``ticks`` after that tick's
+    step); the replay's step ``k`` (time ``k·dt``) is the robot's tick ``robot_ticks + k + 1``.
+    A message the robot sent no tick for was overtaken in its inbox by a newer one of the same
+    kind within a tick (effector commands: only the newest counts), so it takes the tick of the
+    next message that has one — where the newer one overrides it, as live; a message after
+    the last known tick keeps the time it was sent, or that tick's if later (the robot applies
+    messages in their order), and pushes theirs (the simulated robot's, never the robot
+    service's). Messages of one step keep their sending order.
+    """
+    origin = recording.header.robot_ticks
+    if origin is None:
+        return list(recording.messages)
+    dt = 1.0 / recording.header.rate_hz
+    timed, tick = [], None
+    for message in reversed(recording.messages):
+        if getattr(message, "seq", None) is not None:
+            tick = message.tick if message.tick is not None else tick
+            if tick is not None:
+                message = dataclasses.replace(message, t=max(0.0, (tick - origin - 1) * dt))
+        timed.append(message)
+    ordered, latest = [], 0.0
+    for message in reversed(timed):
+        if getattr(message, "seq", None) is not None:
+            if message.t < latest:
+                message = dataclasses.replace(message, t=latest)
+            latest = message.t
+        ordered.append(message)
+    return sorted(ordered, key=lambda m: m.t)

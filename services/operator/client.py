@@ -48,10 +48,11 @@ STATUS_BACKLOG = 256  # statuses a follower may fall behind by (~13 s at 20 Hz) 
 class Recorder(Protocol):
     """Where the client copies what it sends (``services.operator.recorder``)."""
 
-    def effectors(self, commands: list[EffectorCommand]) -> None: ...
-    def contact(self, effector: str, action: ContactAction) -> None: ...
-    def base_wrench(self, wrench: np.ndarray, frame: WrenchFrame) -> None: ...
+    def effectors(self, commands: list[EffectorCommand], seq: int) -> None: ...
+    def contact(self, effector: str, action: ContactAction, seq: int) -> None: ...
+    def base_wrench(self, wrench: np.ndarray, frame: WrenchFrame, seq: int) -> None: ...
     def push(self, effector: str, wrench: np.ndarray) -> None: ...
+    def applied(self, entries: list[tuple[int, int]]) -> None: ...  # (seq, tick), from a status thread
 
 
 class PendingControl:
@@ -151,6 +152,11 @@ class OperatorClient:
             self.events.extend(f"fault: {fault}" for fault in status.faults)
             for follower in self._followers:
                 follower.append(status)
+        recorder = self.recorder
+        if recorder is not None:
+            mine = [(seq, tick) for sender, seq, tick in status.applied if sender == self.identity]
+            if mine:
+                recorder.applied(mine)
 
     def follow_status(self) -> deque[Status]:
         """Every status from now on, in order, for one more reader that pops them (``popleft``)
@@ -261,7 +267,7 @@ class OperatorClient:
         message = EffectorCommands(self.sequencer.header(Kind.EFFECTOR_COMMANDS), commands)
         self._effector_pub.put(message.encode())
         if self._recording():
-            self.recorder.effectors(commands)
+            self.recorder.effectors(commands, message.header.seq)
 
     def _recording(self) -> bool:
         """Only what the robot could accept is recorded: what was sent while holding the lease."""
@@ -274,7 +280,7 @@ class OperatorClient:
         message = Wrench(self.sequencer.header(Kind.WRENCH), frame, wrench)
         self._base_wrench_pub.put(message.encode())
         if self._recording():
-            self.recorder.base_wrench(wrench, frame)
+            self.recorder.base_wrench(wrench, frame, message.header.seq)
 
     def send_push(self, effector: str, wrench: np.ndarray) -> None:
         """A push on a *simulated* robot's effector (``sim/push/<effector>``, world ``[f; τ]``):
@@ -294,7 +300,7 @@ class OperatorClient:
         message = ContactCommand(self.sequencer.header(Kind.CONTACT_COMMAND), effector, ContactAction(action))
         self._contact_pub.put(message.encode())
         if self._recording():
-            self.recorder.contact(effector, message.action)
+            self.recorder.contact(effector, message.action, message.header.seq)
 
     def close(self) -> None:
         for entity in (

@@ -4,10 +4,13 @@
 while it holds the lease); each becomes a line of the session format (``seiko.recording``),
 stamped with the operator loop's clock (its time is the recording's: t = 0 where the loop's
 clock starts), written at once (line-buffered: a crash loses at most the line being written).
+The robot's statuses say when it acted on each message (``Status.applied``): those ticks are
+written as they come, as ``applied`` lines, from the client's status thread (hence the lock).
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -20,9 +23,9 @@ from seiko.recording import (
     BaseWrenchMessage,
     ContactMessage,
     EffectorsMessage,
-    Message,
     PushMessage,
     SessionHeader,
+    applied_line,
     header_line,
     message_line,
 )
@@ -34,6 +37,7 @@ class SessionRecorder:
         self.path = Path(path)
         self.clock = clock
         self._last = 0.0
+        self._lock = threading.Lock()
         self.count = 0
         self._file = open(self.path, "w", buffering=1)  # noqa: SIM115 - open for the session, closed by close()
         self._file.write(header_line(header) + "\n")
@@ -63,21 +67,32 @@ class SessionRecorder:
         self._last = max(self._last, self.clock())
         return self._last
 
-    def _write(self, message: Message) -> None:
-        self._file.write(message_line(message) + "\n")
-        self.count += 1
+    def _write(self, line: Callable[[float], str], message: bool = True) -> None:
+        """``line(t)`` at the time now; t and the line taken together, so lines written from two
+        threads stay in the order of their times."""
+        with self._lock:
+            if self._file.closed:  # a status may come in after the session ended
+                return
+            self._file.write(line(self._now()) + "\n")
+            self.count += message
 
-    def effectors(self, commands: list[EffectorCommand]) -> None:
-        self._write(EffectorsMessage(self._now(), tuple(commands)))
+    def effectors(self, commands: list[EffectorCommand], seq: int) -> None:
+        self._write(lambda t: message_line(EffectorsMessage(t, tuple(commands), seq)))
 
-    def contact(self, effector: str, action: ContactAction) -> None:
-        self._write(ContactMessage(self._now(), effector, action))
+    def contact(self, effector: str, action: ContactAction, seq: int) -> None:
+        self._write(lambda t: message_line(ContactMessage(t, effector, action, seq)))
 
-    def base_wrench(self, wrench: np.ndarray, frame: WrenchFrame) -> None:
-        self._write(BaseWrenchMessage(self._now(), tuple(float(x) for x in wrench), frame))
+    def base_wrench(self, wrench: np.ndarray, frame: WrenchFrame, seq: int) -> None:
+        values = tuple(float(x) for x in wrench)
+        self._write(lambda t: message_line(BaseWrenchMessage(t, values, frame, seq)))
 
     def push(self, effector: str, wrench: np.ndarray) -> None:
-        self._write(PushMessage(self._now(), effector, tuple(float(x) for x in wrench)))
+        values = tuple(float(x) for x in wrench)
+        self._write(lambda t: message_line(PushMessage(t, effector, values)))
+
+    def applied(self, entries: list[tuple[int, int]]) -> None:
+        self._write(lambda t: applied_line(t, entries), message=False)
 
     def close(self) -> None:
-        self._file.close()
+        with self._lock:
+            self._file.close()

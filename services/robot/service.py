@@ -36,6 +36,7 @@ from seiko.contact import ContactPhase
 from seiko.feasibility import FeasibilityChecker, WorstMargins
 from seiko.preset import Preset, load_preset
 from seiko.protocol import (
+    MAX_APPLIED,
     ContactCommand,
     ControlAction,
     ControlReply,
@@ -137,6 +138,8 @@ class RobotService:
         self.state = "initializing"
         self.last_seq: dict[tuple[str, str], int] = {}
         self.last_command: EffectorCommands | None = None  # the newest accepted, of any holder
+        # (sender, seq, tick) of each operator message acted on since the last status (Status.applied).
+        self.applied: deque[tuple[str, int, int]] = deque(maxlen=MAX_APPLIED)
         # Each holder's newest accepted command and when it was accepted (perf_counter).
         self.drivers: dict[str, tuple[EffectorCommands, float]] = {}
         self.frozen = set(self.effector_names)  # effectors whose targets are held: nobody drives them
@@ -507,6 +510,7 @@ class RobotService:
             self.last_command = message
             self.drivers[sender] = (message, time.perf_counter())
             self.aligner.observe(max(0.0, self._tick_start - received.arrival))
+            self.applied.append((sender, message.header.seq, self.loop.ticks))
             fresh.append(message)
         return fresh
 
@@ -529,6 +533,7 @@ class RobotService:
                 self.reject(f"cmd/contacts from {header.sender}: {self.lease.not_held(command.effector)}")
                 continue
             action = command.action
+            self.applied.append((header.sender, header.seq, self.loop.ticks))
             reason = self.retargeter.request_contact(command.effector, action)
             if reason:
                 self.reject(f"{action.value} {command.effector}: {reason}")
@@ -548,6 +553,7 @@ class RobotService:
                 self.reject(f"invalid cmd/base_wrench: {error}")
                 continue
             self.last_seq[(header.sender, "cmd/base_wrench")] = header.seq
+            self.applied.append((header.sender, header.seq, self.loop.ticks))
             wrench = message.wrench
             if message.frame is WrenchFrame.LOCAL:
                 rotation = pin.Quaternion(self.retargeter.seiko.q[3:7]).toRotationMatrix()
@@ -670,7 +676,9 @@ class RobotService:
             self.faults[-8:],
             rejections,
             self.events[-32:],
+            list(self.applied),
         )
+        self.applied.clear()
         self.events.clear()
         self.faults.clear()
         self._status_pub.put(status.encode())

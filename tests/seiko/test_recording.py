@@ -17,6 +17,7 @@ from seiko.recording import (
     PushMessage,
     RecordingError,
     SessionHeader,
+    applied_line,
     header_line,
     message_line,
     parse_recording,
@@ -64,7 +65,32 @@ def test_a_line_leaves_out_the_rates_and_clutch_it_does_not_use():
                                              "orientation": [0.0, 0.0, 0.0, 1.0]}]}
 
 
+def test_applied_lines_give_each_message_the_robot_tick_that_applied_it():
+    lines = [
+        header_line(HEADER),
+        message_line(EffectorsMessage(0.0, (), seq=7)),
+        message_line(EffectorsMessage(0.01, (), seq=8)),  # overtaken within a tick: no tick of its own
+        message_line(ContactMessage(0.015, "left_hand", ContactAction.ENABLE, seq=9)),
+        message_line(EffectorsMessage(0.02, (), seq=10)),
+        applied_line(0.05, [(7, 5126), (9, 5131), (10, 5131)]),
+        message_line(PushMessage(0.06, "right_hand", (1.0, 0.0, 0.0, 0.0, 0.0, 0.0))),
+    ]
+    read = parse_recording("\n".join(lines)).messages
+    assert [(getattr(m, "seq", None), getattr(m, "tick", None)) for m in read] == [
+        (7, 5126), (8, None), (9, 5131), (10, 5131), (None, None)]
+    assert json.loads(lines[5]) == {"t": 0.05, "applied": [[7, 5126], [9, 5131], [10, 5131]]}
+
+
+def test_a_version_1_file_without_seq_or_applied_lines_still_reads():
+    header = json.dumps({**json.loads(header_line(HEADER)), "version": 1})
+    read = parse_recording(header + '\n{"t": 1.5, "contact": "left_hand", "action": "enable"}\n').messages
+    assert read == (ContactMessage(1.5, "left_hand", ContactAction.ENABLE),)
+
+
 @pytest.mark.parametrize("line, says", [
+    ('{"t": 1.0, "applied": [[1, 2, 3]]}', "3: field 'applied' must be a list of [seq, tick] pairs"),
+    ('{"t": 1.0, "applied": [[1, -2]]}', "3: field 'applied' must be a list of [seq, tick] pairs"),
+    ('{"t": 1.0, "seq": 1.5, "contact": "left_hand", "action": "enable"}', "3: field 'seq' must be a sequence number"),
     ('{"t": 1.0, "contact": "left_hand", "action": "grab"}', "3: field 'action' must be one of enable"),
     ('{"t": -1.0, "contact": "left_hand", "action": "enable"}', "3: field 't'"),
     ('{"t": 0.5, "contact": "left_hand", "action": "enable"}', "3: t = 0.5 goes back in time"),
@@ -85,7 +111,7 @@ def test_a_malformed_line_is_named_by_its_number_and_field(line, says):
 
 @pytest.mark.parametrize("change, says", [
     ({"format": "something"}, "not a seiko session"),
-    ({"version": 2}, "session format version 2"),
+    ({"version": 3}, "session format version 3, this build reads 1 and 2"),
     ({"clock": "sundial"}, "field 'clock'"),
     ({"rate_hz": 0}, "field 'rate_hz'"),
     ({"robot_ticks": -3}, "field 'robot_ticks'"),

@@ -11,8 +11,8 @@ import pytest
 from seiko.contact import ContactAction
 from seiko.offline import run_scenario, start_retargeter
 from seiko.protocol import EffectorCommand, PoseMode
-from seiko.recording import BaseWrenchMessage, ContactMessage, EffectorsMessage, Recording, SessionHeader
-from seiko.replay import ReplayTiming, replay_recording
+from seiko.recording import BaseWrenchMessage, ContactMessage, EffectorsMessage, PushMessage, Recording, SessionHeader
+from seiko.replay import ReplayTiming, at_robot_ticks, replay_recording
 from seiko.scenario import parse_scenario
 
 PERIOD = 0.01  # s: the operator's 100 Hz
@@ -105,3 +105,20 @@ def test_a_streamed_velocity_moves_the_target_while_it_is_streamed(talos_preset,
     assert x[-1] - x[0] == pytest.approx(0.05 * (1.0 + ReplayTiming().velocity_timeout), abs=0.01)
     assert abs(x[-1] - x[-100]) < 1e-4
 
+
+
+def test_messages_are_replayed_at_the_ticks_the_robot_applied_them():
+    """Tick N (the robot's count after that tick's step) is the replay's step N − robot_ticks − 1;
+    a message without a tick takes the next one's (it was overtaken there), one after the last
+    known tick that tick's at the earliest, a push the time it was sent; the order follows the ticks."""
+    messages = (
+        EffectorsMessage(0.0, (), seq=1, tick=1003),  # sent at 0, applied 3 ticks after t = 0
+        EffectorsMessage(0.001, (), seq=2),  # overtaken by seq 3 within tick 1010
+        PushMessage(0.0015, "left_hand", (0.0,) * 6),
+        ContactMessage(0.002, "left_hand", ContactAction.ENABLE, seq=3, tick=1010),
+        BaseWrenchMessage(0.003, (0.0,) * 6, seq=4),  # after the last status
+    )
+    timed = at_robot_ticks(Recording(header(robot_ticks=1000), messages))
+    assert [(getattr(m, "seq", None), round(m.t, 9)) for m in timed] == [
+        (None, 0.0015), (1, 0.004), (2, 0.018), (3, 0.018), (4, 0.018)]
+    assert at_robot_ticks(Recording(header(robot_ticks=None), messages)) == list(messages)

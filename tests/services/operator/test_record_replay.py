@@ -1,14 +1,14 @@
 """Record and replay: a scenario operator's session recorded over Zenoh (robot service, kinematic
 adapter, ``seiko operator --record``), replayed offline by ``seiko retarget SESSION.jsonl``,
 reproduces the robot's live references — the effector positions it reported for them — within
-1 mm wherever the robot had come to rest; replayed live by ``seiko operator --input
-replay:SESSION.jsonl`` on a fresh robot, it sends what was recorded and the robot's references
-are those of the offline replay (hence of the first live run) within 1 mm at rest again.
+1 mm at every status of the run, moving or not: the recording knows the tick the robot applied
+each command in (its statuses say so) and the replay applies it there.
 
-Where it moves, a replay is as far from the live run as the live commands were late: a replay
-applies each command at the time it was recorded, the live robot at the tick it arrived in
-(milliseconds later, more on a loaded machine). Rest is where timing no longer matters, and the
-script below leaves the robot time to come to rest after every command.
+Replayed live by ``seiko operator --input replay:SESSION.jsonl`` on a fresh robot, it sends
+what was recorded and the robot's references are those of the offline replay (hence of the
+first live run) within 1 mm wherever the robot rests: the second live run's commands arrive
+when the network delivers them, so only rest is timing-free, and the script below leaves the
+robot time to come to rest after every command.
 """
 
 from __future__ import annotations
@@ -121,6 +121,16 @@ def live_at_rest(statuses: Statuses, origin: int, preset: Preset) -> list[tuple[
     return found
 
 
+def live_throughout(statuses: Statuses, origin: int, end: float, preset: Preset) -> list[tuple[int, np.ndarray]]:
+    """Every status from the recording's start to ``end`` s, as ``live_at_rest`` gives them."""
+    by_tick = statuses.received()
+    found = []
+    for tick in sorted(t for t in by_tick if origin < t <= origin + end * RATE):
+        reported = {e.name: e.position for e in by_tick[tick].effectors}
+        found.append((tick - origin - 1, np.array([reported[e.name] for e in preset.effectors])))
+    return found
+
+
 def error_to_replay(live: list[tuple[int, np.ndarray]], replay: dict, robot, preset: Preset) -> np.ndarray:
     """How far (m) each effector is from the replay's, at each rest point: (rest point, effector)."""
     return np.array([
@@ -154,6 +164,12 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
     assert header.robot_ticks is not None and recording.duration > 9.0
     kinds = {type(m).__name__ for m in recording.messages}
     assert kinds == {"EffectorsMessage", "BaseWrenchMessage", "ContactMessage"}, kinds
+    # The robot's statuses told the recorder when it applied its messages: each event, and all
+    # effector commands but those a newer one overtook within a tick (the robot skips those).
+    events = [m for m in recording.messages if not isinstance(m, EffectorsMessage)]
+    assert all(m.tick is not None for m in events), events
+    effectors = [m for m in recording.messages if isinstance(m, EffectorsMessage)]
+    assert sum(m.tick is not None for m in effectors) >= 0.9 * len(effectors)
     live = live_at_rest(statuses, header.robot_ticks, talos_preset)
 
     # Offline, through the command line.
@@ -164,9 +180,16 @@ def test_a_recorded_session_replays_offline_and_live_to_the_live_references_at_r
     assert f"session {session}: recorder (scenario:{scenario}) on talos" in done.stdout and "infeasible: 0" in done.stdout
     replay = dict(np.load(log))
     assert replay["t"][[k for k, _ in live]] == pytest.approx([(k + 1) / RATE for k, _ in live], abs=1e-9)
-    error = error_to_replay(live, replay, talos_robot, talos_preset)
-    assert error.max() < 1e-3, f"offline replay vs live, mm:\n{np.round(error * 1e3, 3)}"
+    throughout = live_throughout(statuses, header.robot_ticks, AT_REST[-1][1], talos_preset)
+    assert len(throughout) > 100, "statuses of the live run"  # 20 Hz over 9.5 s: ~190
+    error = error_to_replay(throughout, replay, talos_robot, talos_preset)
+    worst = np.unravel_index(error.argmax(), error.shape)
+    assert error.max() < 1e-3, (f"offline replay vs live: {error.max() * 1e3:.3f} mm, {talos_preset.effectors[worst[1]].name} "
+                                f"at t = {(throughout[worst[0]][0] + 1) / RATE:.3f} s")
+    # ... while the robot moved: the hands travel centimetres between statuses.
     right = [e.name for e in talos_preset.effectors].index("right_hand")
+    steps = [np.linalg.norm(b[1][right] - a[1][right]) for a, b in zip(throughout, throughout[1:])]
+    assert max(steps) > 0.01, "the right hand moved between two statuses"
     assert np.linalg.norm(live[1][1][right] - live[0][1][right]) > 0.1, "the right hand moved between two rest points"
 
     # Live again, on a fresh robot: the replay input, recording what it sends.
