@@ -39,6 +39,7 @@ nested struct's own checks and rules at its place), then the rules.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -259,7 +260,11 @@ MAX_FORCE_RATE = 1000.0  # N/s
 MAX_WRENCH = 1e5  # N or Nm per component (the robot's preset sets its own, tighter, bounds)
 QUATERNION_TOLERANCE = 1e-3
 
-_norm = np.linalg.norm
+
+
+def _norm(vector: np.ndarray) -> float:
+    """The Euclidean norm, without overflow: a corrupted 1e200 is absurd, not a RuntimeWarning."""
+    return math.hypot(*vector)
 
 
 @wire_struct
