@@ -179,7 +179,9 @@ def test_two_operators_drive_one_hand_each_and_neither_commands_the_others(stack
         attempt = time.time()  # bob has been reaching for it since before this
         assert stack.wait_until(lambda: caught_up(recorder, attempt + 1.0), 60.0)
     left_targets = published_since(recorder, "left_hand", attempt)
-    assert len(left_targets) > 100  # a second of what the robot published: ~500 at full rate
+    # A second of what the robot published (~500 at full rate), of which a subscriber starved by a
+    # busy machine gets what the key does not drop (12 % seen in another test beside two hogs).
+    assert len(left_targets) > 20
     assert np.max(np.linalg.norm(left_targets - left_goal, axis=1)) < 5e-3  # alice's goal, never bob's
     assert near(bob, "right_hand", right_goal)
     assert alice.latest_status().effector("left_hand").phase is ContactPhase.DISABLED
