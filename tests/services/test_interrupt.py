@@ -75,8 +75,10 @@ def test_sigusr1_writes_every_stack_and_the_process_carries_on(tmp_path: Path):
     try:
         assert wait_until(lambda: " up: " in router.log(), STARTUP), router.log()
         router.popen.send_signal(signal.SIGUSR1)
-        assert wait_until(lambda: "most recent call first" in router.log(), 60.0), router.log()
-        assert 'router.py", line' in router.log() and router.popen.poll() is None, router.log()
+        # The dump ends with the main thread's stack, in the router's main (written as it goes:
+        # wait for that line, not for the dump's first).
+        assert wait_until(lambda: 'router.py", line' in router.log(), 60.0), router.log()
+        assert "most recent call first" in router.log() and router.popen.poll() is None, router.log()
     finally:
         code = interrupt(router)
     assert code == 0 and "router stopped" in router.log()

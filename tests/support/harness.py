@@ -54,7 +54,8 @@ def keep_lease(client: OperatorClient, status: Status | None) -> None:
     ends its lease (rightly); once a status stamped after the grant says so, take it back."""
     if status is not None and status.header.stamp > client.lease_stamp and not client.holds_its_lease(status):
         client.drop_lease()
-        assert client.acquire(timeout=10.0), "the lease could not be taken back"
+        # Beside two CPU hogs the robot's answer took more than 10 s (run 80): give it 30.
+        assert client.acquire(timeout=30.0), "the lease could not be taken back"
 
 
 def rejected(client: OperatorClient, *fragments: str, seen: list[str] | None = None, timeout: float = 20.0) -> bool:
