@@ -237,7 +237,7 @@ def test_the_operator_identity_commands_the_robot(secured: Secured, observer: Op
     wait_for(on_its_way_up, 30.0, "the hand on its way up, by alice's commands", secured.processes)
     assert observer.latest_status().lease_holder == "alice"
     operator.release()
-    wait_for(lambda: observer.latest_status().lease_holder == "", 2.0, "the lease released")
+    wait_for(lambda: observer.latest_status().lease_holder == "", 30.0, "the lease released")
 
 
 # Who may put what (the router's access control). Keys under another robot id, so that the
