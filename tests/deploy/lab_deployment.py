@@ -70,13 +70,15 @@ class Deployment:
                                            "--summary", str(self.directory / "robot.json")])
         self._recorder(self.lab.robot, "robot-recorder", f"tls/localhost:{PORT}", references=False)
         running = list(self.processes.values())
-        wait_for(lambda: self.robot_statuses(), 60.0, "the robot's first status", running)
+        wait_for(lambda: self.robot_statuses(), 180.0, "the robot's first status", running)
         endpoint = f"{self.transport}/{RELAY_OPERATOR_SIDE}:{PORT}"
         self._recorder(self.lab.operator, "operator-recorder", endpoint, references=True)
         self._on(self.lab.operator, "operator", ["operator", "--input", f"scenario:{scenario}", "--name", OPERATOR,
                                                  "--zenoh-config", str(self.credentials.config("operator")),
                                                  "--connect", endpoint])
-        wait_for(self.commanded_now, 60.0, "the operator's commands at the robot", list(self.processes.values()))
+        # Start-up, not a product latency: beside two CPU hogs the operator process (Zenoh, TLS,
+        # Pinocchio) took ~70 s to reach the router (run 101).
+        wait_for(self.commanded_now, 180.0, "the operator's commands at the robot", list(self.processes.values()))
 
     @staticmethod
     def commanded(status: dict) -> bool:
