@@ -36,16 +36,27 @@ SUBCOMMANDS = [
 ]
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """Every subcommand by name and help; only ``command``'s module is imported (its arguments
+    and entry point), so that a process loads what it runs: ``seiko robot`` does not import
+    Rerun or MuJoCo, and each process of a stack starts in a fraction of the time."""
     parser = argparse.ArgumentParser(prog="seiko", description="Feasible multi-contact teleoperation (SEIKO)")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, module_name, help_text in SUBCOMMANDS:
-        module = importlib.import_module(module_name)
-        subparser = sub.add_parser(name, help=help_text, description=(module.__doc__ or "").strip().split("\n\n")[0])
-        module.add_arguments(subparser)
-        subparser.set_defaults(func=module.main)
+        subparser = sub.add_parser(name, help=help_text)
+        if name == command:
+            module = importlib.import_module(module_name)
+            subparser.description = (module.__doc__ or "").strip().split("\n\n")[0]
+            module.add_arguments(subparser)
+            subparser.set_defaults(func=module.main)
     return parser
+
+
+def requested_command(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names: its first word that is not an option (the top-level
+    options take no value)."""
+    return next((word for word in argv if not word.startswith("-")), None)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,7 +76,8 @@ def run_subcommand(argv: list[str] | None) -> int:
     # Pinocchio, Zenoh, Rerun) is inside main's guard.
     from seiko.services.usage import UsageError
 
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(requested_command(argv)).parse_args(argv)
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
