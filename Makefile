@@ -18,12 +18,13 @@ demo: venv
 	$(BIN)/seiko demo
 
 # Two workers (pytest-xdist): half the wall time on two cores; `pytest` alone runs one.
+# The 15 slowest tests are listed at the end: where the suite's time goes, run by run.
 test: venv
-	$(BIN)/python -m pytest -n 2 --dist worksteal
+	$(BIN)/python -m pytest -n 2 --dist worksteal --durations=15
 
 # The suite with both cores kept busy beside it: what CI on a shared machine may be like.
 test-loaded: venv
-	$(BIN)/python -m pytest -n 2 --dist worksteal --cpu-hog 2
+	$(BIN)/python -m pytest -n 2 --dist worksteal --durations=15 --cpu-hog 2
 
 bench: venv
 	$(BIN)/seiko bench
