@@ -283,7 +283,10 @@ class Monitor:
         previous = self.reference
         self.reference = reference
         self.counts["references"] += 1
-        if previous is not None:
+        if previous is None:
+            # A dashboard that shows the robot but never moves is otherwise silent about why.
+            log.info("references arriving (seq %d)", reference.header.seq)
+        else:
             self.references_missed += max(0, reference.header.seq - previous.header.seq - 1)
         if reference.command_seq and reference.command_seq != self.last_command_seq:
             # The first reference carrying a new command: operator send -> reference received.

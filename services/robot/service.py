@@ -26,7 +26,9 @@ import logging
 import threading
 import time
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -68,6 +70,8 @@ from seiko.services.robot.rejections import Rejections
 from seiko.services.robot.watchers import ContactPhases, JointStateWatch, OverrunBursts
 from seiko.services.supervisor_key import load_or_create
 from seiko.stop_signals import stop_on_signals
+
+M = TypeVar("M")  # an operator message type: EffectorCommands, ContactCommand, Wrench
 
 log = logging.getLogger("seiko.robot")
 
@@ -483,25 +487,32 @@ class RobotService:
             return False
         return True
 
+    def _decoded(self, kept: list[Received], key: str, kind: type[M]) -> Iterator[tuple[Received, frozenset[str], M]]:
+        """The kept operator messages on ``key`` that pass the loop's checks (``_accept``) and
+        decode as ``kind``: (what arrived, the effectors its sender holds, the message). Each
+        refusal is recorded with its reason; each message decoded moves its sender's sequence on."""
+        for received in kept:
+            held = self._accept(received, key)
+            if held is None:
+                continue
+            try:
+                message = kind.decode(received.payload)
+            except ProtocolError as error:
+                self.reject(f"invalid {key}: {error}")
+                continue
+            self.last_seq[(received.header.sender, key)] = received.header.seq
+            yield received, held, message
+
     def poll_effector_commands(self) -> list[EffectorCommands]:
         """The newest valid effector command of each lease holder since the last tick, without
         its entries for effectors the holder does not hold (each refused with its reason)."""
         fresh = []
-        for received in self.inbox.effector_commands():
-            held = self._accept(received, "cmd/effectors")
-            if held is None:
-                continue
-            try:
-                message = EffectorCommands.decode(received.payload)
-            except ProtocolError as error:
-                self.reject(f"invalid cmd/effectors: {error}")
-                continue
+        for received, held, message in self._decoded(self.inbox.effector_commands(), "cmd/effectors", EffectorCommands):
             unknown = [c.name for c in message.commands if c.name not in self.effector_names]
             if unknown:
                 self.reject(f"cmd/effectors: unknown effector {unknown[0][:64]!r}")
                 continue
             sender = message.header.sender
-            self.last_seq[(sender, "cmd/effectors")] = message.header.seq
             foreign = [c for c in message.commands if c.name not in held]
             for command in foreign:
                 self.reject(f"cmd/effectors from {sender}: {self.lease.not_held(command.name)}")
@@ -515,17 +526,8 @@ class RobotService:
         return fresh
 
     def poll_contacts(self) -> None:
-        for received in self.inbox.contact_commands():
-            held = self._accept(received, "cmd/contacts")
-            if held is None:
-                continue
+        for received, held, command in self._decoded(self.inbox.contact_commands(), "cmd/contacts", ContactCommand):
             header = received.header
-            try:
-                command = ContactCommand.decode(received.payload)
-            except ProtocolError as error:
-                self.reject(f"invalid cmd/contacts: {error}")
-                continue
-            self.last_seq[(header.sender, "cmd/contacts")] = header.seq
             if command.effector not in self.effector_names:
                 self.reject(f"cmd/contacts: unknown effector {command.effector[:64]!r}")
                 continue
@@ -543,16 +545,8 @@ class RobotService:
     def poll_base_wrench(self) -> None:
         """The operators' known external base wrench (a payload, a tether): from any lease holder
         (it describes the world, not an effector; the newest one counts)."""
-        for received in self.inbox.base_wrenches():
-            if self._accept(received, "cmd/base_wrench") is None:
-                continue
+        for received, _, message in self._decoded(self.inbox.base_wrenches(), "cmd/base_wrench", Wrench):
             header = received.header
-            try:
-                message = Wrench.decode(received.payload)
-            except ProtocolError as error:
-                self.reject(f"invalid cmd/base_wrench: {error}")
-                continue
-            self.last_seq[(header.sender, "cmd/base_wrench")] = header.seq
             self.applied.append((header.sender, header.seq, self.loop.ticks))
             wrench = message.wrench
             if message.frame is WrenchFrame.LOCAL:

@@ -49,7 +49,9 @@ def test_ctrl_c_stops_robot_adapter_monitor_and_operator_with_their_summaries(st
     )
     stack.processes += [monitor, operator]
     assert wait_until(lambda: "holds the lease" in operator.log(), STARTUP), operator.log()
-    assert wait_until(lambda: "monitoring" in monitor.log(), STARTUP), monitor.log()
+    # Drawn, not only started (run 123: a monitor stopped 0.7 s after its start-up line, on a
+    # busy machine, had not yet taken in a reference).
+    assert wait_until(lambda: "references arriving" in monitor.log(), STARTUP), monitor.log()
 
     for process in (operator, monitor, adapter, robot):
         assert interrupt(process) == 0, process.log()
