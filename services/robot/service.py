@@ -639,6 +639,10 @@ class RobotService:
         retargeter = self.retargeter
         ratios = retargeter.constraint_ratios()
         top = sorted(ratios.items(), key=lambda item: -item[1])[:10]
+        # Stamped before the lease is read: a grant answered (on Zenoh's query thread) before
+        # this stamp shows in this status. An operator drops its lease when a status stamped
+        # after the grant does not show it (LeaseKeeper), so the other order makes it flap.
+        header = self.sequencers[Kind.STATUS].header(Kind.STATUS)
         holders = self.lease.holders()
         effectors = []
         for name in retargeter.effector_names:
@@ -654,7 +658,7 @@ class RobotService:
         rejections = self.rejections.drain()
         torque = np.abs(retargeter.seiko.tau) / retargeter.seiko.tau_max
         status = Status(
-            self.sequencers[Kind.STATUS].header(Kind.STATUS),
+            header,
             self.state,
             self.lease.summary(),
             self.loop.ticks,
