@@ -2,33 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import time
-from collections.abc import Iterator
 
-import pytest
-import zenoh
 from harness import wait_until
 
-from seiko.preset import Preset
 from seiko.protocol import Status
-from seiko.services.launch.local_stack import free_port
-from seiko.services.robot.service import RobotConfig, RobotService
-from seiko.services.session import zenoh_config
-
-
-@pytest.fixture
-def service(talos_preset: Preset) -> Iterator[RobotService]:
-    """The robot service in-process, initialized without a joint state, not running its loop."""
-    config = zenoh_config(listen=(f"tcp/127.0.0.1:{free_port()}",))
-    session = zenoh.open(zenoh.Config.from_json5(json.dumps(config)))
-    service = RobotService(RobotConfig(init_timeout=0.0), session, talos_preset)
-    service.initialize()
-    try:
-        yield service
-    finally:
-        service.close()
-        session.close()
+from seiko.services.robot.service import RobotService
 
 
 def test_a_status_stamped_after_a_grant_shows_the_grant(service: RobotService):

@@ -3,23 +3,17 @@ service logging them (in-process, on a real Zenoh session on loopback)."""
 
 from __future__ import annotations
 
-import json
 import logging
 import time
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
-import zenoh
 from harness import wait_until
 
 from seiko.contact import ContactPhase
-from seiko.preset import Preset
 from seiko.protocol import JointState, Keys, Kind, Sequencer
-from seiko.services.launch.local_stack import free_port
-from seiko.services.robot.service import RobotConfig, RobotService
+from seiko.services.robot.service import RobotService
 from seiko.services.robot.watchers import ContactPhases, JointStateWatch, OverrunBursts
-from seiko.services.session import zenoh_config
 
 DT = 0.002
 D, EG, E, DG = ContactPhase.DISABLED, ContactPhase.ENABLING, ContactPhase.ENABLED, ContactPhase.DISABLING
@@ -81,21 +75,6 @@ def test_overruns_that_never_stop_make_one_line_per_interval():
 
 
 # --- the service logs them ------------------------------------------------------------------------
-
-
-@pytest.fixture
-def service(talos_preset: Preset) -> Iterator[RobotService]:
-    """The robot service in-process, initialized without a joint state, not running its loop:
-    the test calls what the loop calls."""
-    config = zenoh_config(listen=(f"tcp/127.0.0.1:{free_port()}",))
-    session = zenoh.open(zenoh.Config.from_json5(json.dumps(config)))
-    service = RobotService(RobotConfig(init_timeout=0.0), session, talos_preset)
-    service.initialize()
-    try:
-        yield service
-    finally:
-        service.close()
-        session.close()
 
 
 def robot_lines(caplog: pytest.LogCaptureFixture) -> list[str]:
