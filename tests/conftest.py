@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -37,7 +38,15 @@ def pytest_configure(config: pytest.Config) -> None:
     And SIGINT handled as usual in every process of the run: a suite started in the background
     by a non-interactive shell (``make test &``) inherits SIGINT *ignored*, and so would every
     process the tests start — a Ctrl-C sent to one before it installs its own handler would be
-    lost. A handled signal is reset to the default across exec; an ignored one is not."""
+    lost. A handled signal is reset to the default across exec; an ignored one is not.
+
+    And every ``seiko`` process the tests start at normal priority, without spinning
+    (``SEIKO_REALTIME=0``, inherited by each child): two workers' stacks share two cores, and a
+    robot service or adapter under SCHED_FIFO takes its core from every normally scheduled
+    process — the other worker's drivers and emulators, the tests' own clients. A test of the
+    real-time loop itself asks for it with ``--priority``; ``SEIKO_REALTIME=1 make test`` runs
+    the whole suite with the product's defaults."""
+    os.environ.setdefault("SEIKO_REALTIME", "0")
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     if hasattr(config, "workerinput"):

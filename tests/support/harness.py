@@ -29,15 +29,6 @@ from seiko.services.launch.local_stack import free_port
 from seiko.services.operator.client import OperatorClient
 from seiko.services.session import zenoh_config
 
-# The robot and the adapter sleep up to their deadlines instead of spinning the last 0.3 ms of
-# each tick (no test here measures their jitter), and the kinematic adapter runs at normal
-# priority: two workers' stacks share two cores, and two robots and two adapters under
-# SCHED_FIFO would starve every normally scheduled thread, the tests' clients among them.
-# The robot keeps its real-time loop: that it is not slowed by a flood is under test.
-ROBOT_LOOP = ("--spin-us", "0")
-ADAPTER_LOOP = ("--priority", "0", "--spin-us", "0")
-
-
 def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
     """Poll ``predicate`` until it is true or ``timeout`` s passed; returns its last value."""
     deadline = time.monotonic() + timeout
@@ -122,7 +113,7 @@ class Stack:
     def robot(self, *extra: str, name: str = "robot", preset: str = "talos") -> Process:
         process = Process.seiko(
             ["robot", "--preset", preset, "--listen", self.endpoint, "--summary", str(self.tmp / f"{name}.json"),
-             *ROBOT_LOOP, *extra],
+             *extra],
             self.tmp / f"{name}.log",
         )
         self.processes.append(process)
@@ -131,7 +122,7 @@ class Stack:
     def adapter(self) -> Process:
         process = Process.seiko(
             ["adapter", "sim", "--preset", "talos", "--rate", "500", "--connect", self.endpoint,
-             "--summary", str(self.tmp / "adapter.json"), *ADAPTER_LOOP],
+             "--summary", str(self.tmp / "adapter.json")],
             self.tmp / "adapter.log",
         )
         self.processes.append(process)

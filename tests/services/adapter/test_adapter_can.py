@@ -49,13 +49,15 @@ def _run(stack, tmp_path, gateway) -> None:
     client = stack.client("alice")
     stack.wait_ready(client)
     assert "initialized from measured joint state" in robot.log(), robot.log()
-    states: list[JointState] = []
-    references: list[Reference] = []
+    # Raw payloads, decoded when looked at: this process takes in 1000 messages a second and is
+    # starved on a loaded machine already.
+    states: list[bytes] = []
+    references: list[bytes] = []
     session = client.session
     # Keep the subscribers: dropping one undeclares it.
     subscribers = [
-        session.declare_subscriber(stack.keys.joints_state, lambda s: states.append(JointState.decode(s.payload.to_bytes()))),
-        session.declare_subscriber(stack.keys.reference, lambda s: references.append(Reference.decode(s.payload.to_bytes()))),
+        session.declare_subscriber(stack.keys.joints_state, lambda s: states.append(s.payload.to_bytes())),
+        session.declare_subscriber(stack.keys.reference, lambda s: references.append(s.payload.to_bytes())),
     ]
     assert client.acquire(timeout=5.0)
     client.send_contact("lf_foot", "disable")
@@ -76,14 +78,17 @@ def _run(stack, tmp_path, gateway) -> None:
 
     assert stack.wait_until(lift, timeout=60.0, period=0.01), "the front-left foot was never released and lifted"
 
-    def tracking_error() -> float:
-        """How far the motors are from where PD + feed-forward settles for the last reference.
+    def tracking_errors() -> np.ndarray:
+        """How far each motor is from where PD + feed-forward settles for the last reference.
 
         The emulated actuators are gravity-free loads, so PD + feed-forward settles at
         q_ref + τ_ff / kp (kp = 30 Nm/rad in the map): positions, torques and gains all went
         through the codec and the transmissions."""
-        last = references[-1]
-        return float(np.max(np.abs(states[-1].positions - (last.joint_positions_ahead + last.tau / 30.0))))
+        last = Reference.decode(references[-1])
+        return np.abs(JointState.decode(states[-1]).positions - (last.joint_positions_ahead + last.tau / 30.0))
+
+    def tracking_error() -> float:
+        return float(np.max(tracking_errors()))
 
     def settled() -> bool:
         """The foot is up and the motors have caught up: the last 50 states move < 1 mrad and sit
@@ -91,12 +96,19 @@ def _run(stack, tmp_path, gateway) -> None:
         damping for a moment, where it also stands still: it must then catch up again.)"""
         keep_lease(client, client.latest_status())
         client.send_effectors([EffectorCommand("lf_foot", PoseMode.ABSOLUTE, False, foot.position + [0, 0, 0.05], foot.orientation)])
-        recent = [state.positions for state in states[-50:]]
+        recent = [JointState.decode(state).positions for state in states[-50:]]
         return len(recent) == 50 and np.ptp(np.array(recent), axis=0).max() < 1e-3 and tracking_error() < 0.03
 
-    assert stack.wait_until(settled, timeout=60.0, period=0.01), f"tracking error {tracking_error():.3f} rad"
-    assert np.max(np.abs(references[-1].tau)) > 3.0  # the feed-forward is not negligible
-    moved = np.abs(references[-1].joint_positions_ahead - references[0].joint_positions_ahead)
+    def why_not() -> str:
+        recent = np.array([JointState.decode(state).positions for state in states[-50:]])
+        warnings = [line for line in adapter.log().splitlines() if "WARNING" in line or "ERROR" in line]
+        return (f"tracking error (rad) {np.round(tracking_errors(), 3).tolist()}, motion over the last 50 states "
+                f"{np.round(np.ptp(recent, axis=0), 4).tolist()}; the adapter's last warnings:\n" + "\n".join(warnings[-25:]))
+
+    assert stack.wait_until(settled, timeout=60.0, period=0.05), why_not()
+    first, last = Reference.decode(references[0]), Reference.decode(references[-1])
+    assert np.max(np.abs(last.tau)) > 3.0  # the feed-forward is not negligible
+    moved = np.abs(last.joint_positions_ahead - first.joint_positions_ahead)
     assert moved[:3].max() > 0.03  # the FL leg really moved (a 5 cm lift)
     del subscribers
     # Watchdog: without references the drives go to damping, then disable.

@@ -157,8 +157,9 @@ def test_sigkill_of_the_launcher_leaves_no_process_behind(launch, tmp_path):
     assert wait_until(lambda: not tagged(launcher.env), timeout=120.0, period=0.2), tagged(launcher.env)
     # ... and none needed it: each stopped cleanly (a forced one wrote its stacks to its log).
     logs = Path(re.search(r"logs in (\S+)", launcher.output()).group(1))
-    forced = {log.stem: log.read_text()[-6000:] for log in logs.glob("*.log") if "Timeout (" in log.read_text()}
-    assert not forced, forced
+    # Its message is the stacks (what hung), not the log's start-up lines.
+    forced = {log.stem: text[text.index("Timeout ("):] for log in logs.glob("*.log") if "Timeout (" in (text := log.read_text())}
+    assert not forced, "\n\n".join(f"{name} hung in its shutdown:\n{stacks[:8000]}" for name, stacks in forced.items())
 
 
 def test_the_can_emulator_stack_comes_up_and_stops_whole(launch, tmp_path):
