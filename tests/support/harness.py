@@ -27,7 +27,13 @@ from seiko.preset import Preset
 from seiko.protocol import Keys, Reference, Status
 from seiko.services.launch.local_stack import free_port
 from seiko.services.operator.client import OperatorClient
+from seiko.services.robot.service import RobotConfig
 from seiko.services.session import zenoh_config
+# The suite runs its processes at normal priority (SEIKO_REALTIME=0, tests/conftest.py). A test
+# of the loop's rate under hostile input gives the robot the product's real-time loop: it is
+# what keeps the rate while another process takes a core.
+REALTIME_ROBOT = ("--priority", str(RobotConfig.realtime_priority))
+
 
 def wait_until(predicate, timeout: float, period: float = 0.02) -> bool:
     """Poll ``predicate`` until it is true or ``timeout`` s passed; returns its last value."""

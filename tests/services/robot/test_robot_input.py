@@ -206,9 +206,7 @@ def test_a_flood_from_another_client_neither_slows_the_loop_nor_delays_the_holde
     very same flood sent to a key nobody listens to — the flooding process takes a core of this
     machine either way; what is compared is what the flood costs the robot (in the best of up to
     three trials: see below)."""
-    # With the product's real-time loop (the suite runs the others at normal priority): it is
-    # what keeps the rate while a flooding process takes a core.
-    stack.robot("--priority", str(RobotConfig.realtime_priority))
+    stack.robot(*harness.REALTIME_ROBOT)
     alice = stack.client("alice")
     status = stack.wait_ready(alice)
     assert alice.acquire(timeout=5.0)

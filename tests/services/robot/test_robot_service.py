@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from harness import rejected, wait_until
+from harness import REALTIME_ROBOT, rejected, wait_until
 
 from seiko.contact import ContactAction, ContactPhase
 from seiko.preset import load_preset
@@ -93,7 +93,7 @@ def test_a_second_operator_is_refused_the_lease_and_its_commands_rejected(stack)
 
 
 def test_malformed_stale_and_out_of_order_commands_are_rejected_and_the_rate_is_kept(stack):
-    stack.robot()
+    stack.robot(*REALTIME_ROBOT)
     client = stack.client("alice")
     status = stack.wait_ready(client)
     assert client.acquire(timeout=5.0)
