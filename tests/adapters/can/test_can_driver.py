@@ -76,7 +76,17 @@ def test_twelve_joints_track_a_sine(quadruped):
             assert np.abs(start[[2, 5, 8, 11]] - (-2.7227)).max() < 1e-3  # calves start at the offset
             assert_tracks(errors, driver.joint_names)
             assert status.mode == DriverMode.ENABLED and status.faults == {}
-            # joint space vs motor space: the emulated shaft is at g * d * (q - q0)
+            # Joint space vs motor space: the emulated shaft is at g * d * (q - q0). Compared at
+            # rest: a moving shaft is ahead of its last reply by as long as the machine delays it.
+            last = [driver.state().positions]
+
+            def at_rest() -> bool:
+                driver.command(center)
+                now = driver.state().positions
+                moved, last[0] = np.abs(now - last[0]).max(), now
+                return moved < 1e-4 and np.abs(now - center).max() < 0.01
+
+            assert wait_until(at_rest, timeout=10.0, period=0.05), np.abs(last[0] - center).round(4)
             state = driver.state()
             for spec, q in zip(quadruped.joints, state.positions):
                 motor = emu.motors[spec.name]
