@@ -37,7 +37,7 @@ import numpy as np
 import zenoh
 
 from seiko.protocol import JointState, Keys, Kind, ProtocolError, Reference, Sequencer, Wrench, WrenchFrame
-from seiko.rate_loop import SPIN, RateLoop, percentiles, realtime_priority
+from seiko.rate_loop import SPIN, RateLoop, freeze_heap, percentiles, realtime_priority
 
 log = logging.getLogger("seiko.adapter")
 
@@ -255,6 +255,7 @@ class AdapterNode:
                     del self._pushes[name]
 
     def run(self, stop: threading.Event) -> dict:
+        freeze_heap()
         if self.config.realtime_priority and not self.config.lockstep:
             realtime_priority(self.config.realtime_priority, "adapter loop")
         loop = RateLoop(self.config.rate, spin=self.config.spin)

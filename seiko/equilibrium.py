@@ -50,7 +50,7 @@ class ExternalForces:
 
     def clear(self) -> None:
         for joint in self._touched:
-            self.fext[joint] = pin.Force.Zero()
+            self.fext[joint].setZero()
         self._touched = []
 
     def _frame(self, frame_id: int) -> tuple[int, np.ndarray]:
@@ -66,21 +66,22 @@ class ExternalForces:
         at its origin."""
         joint, dual_action = self._frame(frame_id)
         on_joint = dual_action @ wrench if wrench.shape[0] == 6 else dual_action[:, :3] @ wrench
+        self._add(joint, on_joint)
+
+    def _add(self, joint: int, wrench: np.ndarray) -> None:
+        # In place: ``fext[joint]`` is a reference, and building a pin.Force from an array costs
+        # ~10x more than writing its vector.
+        force = self.fext[joint]
         if joint in self._touched:
-            on_joint = on_joint + self.fext[joint].vector
+            force.vector = force.vector + wrench
         else:
+            force.vector = wrench
             self._touched.append(joint)
-        self.fext[joint] = pin.Force(on_joint)
 
     def add_world_at_joint(self, joint: int, rotation: np.ndarray, wrench: np.ndarray) -> None:
         """Add a world-axes wrench ``[f; τ]`` (torque about the joint origin) on ``joint``, whose
         world orientation is ``rotation``."""
-        local = np.concatenate((rotation.T @ wrench[:3], rotation.T @ wrench[3:]))
-        if joint in self._touched:
-            local = local + self.fext[joint].vector
-        else:
-            self._touched.append(joint)
-        self.fext[joint] = pin.Force(local)
+        self._add(joint, np.concatenate((rotation.T @ wrench[:3], rotation.T @ wrench[3:])))
 
     def set_contacts(self, data: pin.Data, contacts: list[EffectorState]) -> None:
         """Load the state wrenches of ``contacts``; frame placements in ``data`` must be current."""

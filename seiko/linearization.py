@@ -16,7 +16,7 @@ Jacobians are LOCAL_WORLD_ALIGNED, rows ``[linear; angular]``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -65,7 +65,8 @@ class Linearization:
     - ``jacobians[name]``: every effector's frame Jacobian (6 × nv);
     - ``r0`` (nv), ``E`` (nv × n): the equilibrium residual and its linearization;
     - ``momentum_map`` (6 × nv): the centroidal momentum matrix, rows [linear; angular];
-    - ``com`` (3) and ``com_jacobian`` (3 × nv) = linear rows of the momentum map / mass.
+    - ``com`` (3) and ``com_jacobian`` (3 × nv) = linear rows of the momentum map / mass;
+    - ``pose(effector)``: an effector frame's world position and rotation.
     """
 
     dt: float
@@ -78,6 +79,9 @@ class Linearization:
     momentum_map: np.ndarray | None
     com: np.ndarray
     com_jacobian: np.ndarray | None
+    # Reading a placement out of ``data`` converts it anew each time (~1 µs per part): the
+    # tasks and limits of a step share one copy per effector.
+    _poses: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
 
     @property
     def r0_joint(self) -> np.ndarray:
@@ -87,8 +91,15 @@ class Linearization:
     def E_joint(self) -> np.ndarray:
         return self.E[self.variables.nb :]
 
-    def placement(self, effector: EffectorState) -> pin.SE3:
-        return self.data.oMf[effector.frame_id]
+    def pose(self, effector: EffectorState) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation of ``effector``'s frame at this state (read-only arrays)."""
+        pose = self._poses.get(effector.frame_id)
+        if pose is None:
+            placement = self.data.oMf[effector.frame_id]
+            position, rotation = placement.translation.copy(), placement.rotation.copy()
+            position.flags.writeable = rotation.flags.writeable = False
+            pose = self._poses[effector.frame_id] = (position, rotation)
+        return pose
 
 
 def linearize(
@@ -120,14 +131,6 @@ def linearize(
     nv = variables.nv
     E = np.empty((nv, variables.n))
     E[:, :nv] = derivative
-    for contact, columns in zip(contacts, variables.slices):
-        J = jacobians[contact.name]
-        if contact.is_plane:
-            R = data.oMf[contact.frame_id].rotation
-            E[:, columns.start : columns.start + 3] = -(J[:3].T @ R)
-            E[:, columns.start + 3 : columns.stop] = -(J[3:].T @ R)
-        else:
-            E[:, columns] = -(J[:3].T @ contact.contact_rotation)
     momentum_map = com = com_jacobian = None
     if momentum:
         momentum_map = pin.computeCentroidalMap(model, data, q)
@@ -135,4 +138,14 @@ def linearize(
         com_jacobian = momentum_map[:3] / mass
     else:
         com = np.zeros(3)
-    return Linearization(dt, q, data, variables, jacobians, r0, E, momentum_map, com, com_jacobian)
+    lin = Linearization(dt, q, data, variables, jacobians, r0, E, momentum_map, com, com_jacobian)
+    for contact, columns in zip(contacts, variables.slices):
+        J = jacobians[contact.name]
+        if contact.is_plane:
+            R = lin.pose(contact)[1]
+            np.matmul(J[:3].T, R, out=E[:, columns.start : columns.start + 3])
+            np.matmul(J[3:].T, R, out=E[:, columns.start + 3 : columns.stop])
+        else:
+            np.matmul(J[:3].T, contact.contact_rotation, out=E[:, columns])
+        np.negative(E[:, columns], out=E[:, columns])
+    return lin

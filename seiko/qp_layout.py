@@ -26,8 +26,13 @@ from seiko.tasks.task import DiagonalTask, Task
 
 @dataclass(frozen=True)
 class _Rows:
+    """A block's rows: ``matrix`` and ``vector`` are views into the layout's buffers (the
+    inequalities' ``vector`` is their lower bounds, ``upper`` their upper bounds)."""
+
     block: object
-    rows: slice
+    matrix: np.ndarray
+    vector: np.ndarray
+    upper: np.ndarray | None = None
 
 
 class QPLayout:
@@ -41,68 +46,68 @@ class QPLayout:
         bounds: list[Bound],
     ) -> None:
         self.variables = variables
-        self.diagonal, self.bounds = diagonal, bounds
-        self.tasks = self._place(tasks)
-        self.equalities = self._place(equalities)
-        self.inequalities = self._place(inequalities)
         n = variables.n
-        self.A = np.zeros((self._end(self.tasks), n))
+        sizes = [[block.rows(variables) for block in blocks] for blocks in (tasks, equalities, inequalities)]
+        self.A, self.b = np.zeros((sum(sizes[0]), n)), np.zeros(sum(sizes[0]))
         self.w = np.concatenate([t.weights() for t in tasks]) if tasks else np.zeros(0)
-        self.b = np.zeros(self.A.shape[0])
-        self.A_eq = np.zeros((self._end(self.equalities), n))
-        self.b_eq = np.zeros(self.A_eq.shape[0])
-        self.G = np.zeros((self._end(self.inequalities), n))
-        self.lower = np.zeros(self.G.shape[0])
-        self.upper = np.zeros(self.G.shape[0])
+        self.A_eq, self.b_eq = np.zeros((sum(sizes[1]), n)), np.zeros(sum(sizes[1]))
+        self.G = np.zeros((sum(sizes[2]), n))
+        self.lower, self.upper = np.zeros(self.G.shape[0]), np.zeros(self.G.shape[0])
         self.Aw = np.zeros((n, self.A.shape[0]))
         self.P = np.zeros((n, n))
+        self.tasks = self._place(tasks, sizes[0], self.A, self.b)
+        self.equalities = self._place(equalities, sizes[1], self.A_eq, self.b_eq)
+        self.inequalities = self._place(inequalities, sizes[2], self.G, self.lower, self.upper)
+        # Columns depend on the variables alone: found once per layout.
+        self.diagonal = [(task, task.columns(variables)) for task in diagonal]
+        self.bounds = [(bound, bound.columns(variables)) for bound in bounds]
         self.names = [name for entry in self.inequalities for name in entry.block.names(variables)]
+        self._unbounded = (np.full(n, -np.inf), np.full(n, np.inf))  # copied: cheaper than np.full
         self._box: list[tuple[Bound, slice, np.ndarray, np.ndarray]] = []  # the last build's bounds
 
-    def _place(self, blocks: list) -> list[_Rows]:
+    @staticmethod
+    def _place(
+        blocks: list, sizes: list[int], matrix: np.ndarray, vector: np.ndarray, upper: np.ndarray | None = None
+    ) -> list[_Rows]:
         placed, row = [], 0
-        for block in blocks:
-            size = block.rows(self.variables)
-            placed.append(_Rows(block, slice(row, row + size)))
+        for block, size in zip(blocks, sizes):
+            rows = slice(row, row + size)
+            placed.append(_Rows(block, matrix[rows], vector[rows], None if upper is None else upper[rows]))
             row += size
         return placed
-
-    @staticmethod
-    def _end(placed: list[_Rows]) -> int:
-        return placed[-1].rows.stop if placed else 0
 
     def prepare(self, lin: Linearization) -> None:
         """Matrices, the dense Hessian and the equalities at ``lin``'s state."""
         for entry in self.tasks:
-            entry.block.matrix(lin, self.A[entry.rows])
+            entry.block.matrix(lin, entry.matrix)
         np.multiply(self.A.T, self.w, out=self.Aw)
         np.matmul(self.Aw, self.A, out=self.P)
         for entry in self.equalities:
-            entry.block.matrix(lin, self.A_eq[entry.rows])
-            entry.block.rhs(lin, self.b_eq[entry.rows])
+            entry.block.matrix(lin, entry.matrix)
+            entry.block.rhs(lin, entry.vector)
         for entry in self.inequalities:
-            entry.block.matrix(lin, self.G[entry.rows])
+            entry.block.matrix(lin, entry.matrix)
 
     def build(self, lin: Linearization, inequalities: bool = True) -> QPProblem:
         """The QP at the current targets (``prepare`` done for this state)."""
         for entry in self.tasks:
-            entry.block.target(lin, self.b[entry.rows])
-        c = -(self.Aw @ self.b)
+            entry.block.target(lin, entry.vector)
+        c = self.Aw @ self.b
+        np.negative(c, out=c)
         P = self.P.copy()
         n = self.variables.n
         diagonal = P.reshape(-1)[:: n + 1]
-        for task in self.diagonal:
-            columns, weights = task.columns(self.variables), task.weights(lin)
+        for task, columns in self.diagonal:
+            weights = task.weights(lin)
             diagonal[columns] += weights
             c[columns] -= weights * task.target(lin)
-        x_lower, x_upper = np.full(n, -np.inf), np.full(n, np.inf)
+        x_lower, x_upper = self._unbounded[0].copy(), self._unbounded[1].copy()
         self._box = []
         if not inequalities:
             return QPProblem(P, c, self.A_eq, self.b_eq, np.zeros((0, n)), np.zeros(0), np.zeros(0), x_lower, x_upper)
         for entry in self.inequalities:
-            entry.block.bounds(lin, self.lower[entry.rows], self.upper[entry.rows])
-        for bound in self.bounds:
-            columns = bound.columns(self.variables)
+            entry.block.bounds(lin, entry.vector, entry.upper)
+        for bound, columns in self.bounds:
             lower, upper = bound.bounds(lin)
             np.maximum(x_lower[columns], lower, out=x_lower[columns])
             np.minimum(x_upper[columns], upper, out=x_upper[columns])

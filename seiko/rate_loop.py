@@ -14,14 +14,17 @@ every ``poll_every`` seconds, to timestamp inputs as they arrive.
 ``PhaseAligner`` moves the ticks, a few microseconds at a time, so that a periodic input (the
 operator's commands) arrives just before a tick instead of at a random point of the period:
 the wait for the next tick, up to a whole period, drops out of the input-to-output latency.
+
+``freeze_heap`` keeps the garbage collector's pauses out of the ticks: the objects a process
+made at start (the robot model, the solver, the session) are moved out of its reach.
 """
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import time
-from collections import deque
 from collections.abc import Callable
 
 import numpy as np
@@ -41,7 +44,10 @@ class RateLoop:
         self.spin = spin
         self.ticks = 0
         self.overruns = 0
-        self.periods: deque[float] = deque(maxlen=window)
+        # The last ``window`` periods in a ring: the status reads their p99 at 20 Hz, in a tick
+        # (np.percentile over a deque of 1000 floats: ~110 µs quiet; ``percentile`` of an array: ~8).
+        self._periods = np.zeros(window)
+        self._recorded = 0
         self._deadline = time.perf_counter() + self.period
         self._last_start: float | None = None
 
@@ -66,7 +72,7 @@ class RateLoop:
                 poll()
         start = time.perf_counter()
         if self._last_start is not None:
-            self.periods.append(start - self._last_start)
+            self.record_period(start - self._last_start)
         self._last_start = start
         self._deadline += self.period
         if late:
@@ -79,7 +85,7 @@ class RateLoop:
         """Count a tick that something else triggered (lock-step: the simulator's state), now."""
         start = time.perf_counter()
         if self._last_start is not None:
-            self.periods.append(start - self._last_start)
+            self.record_period(start - self._last_start)
         self._last_start = start
         self.ticks += 1
         return start
@@ -88,11 +94,30 @@ class RateLoop:
         """Move every future tick by ``delta`` seconds (later when positive)."""
         self._deadline += delta
 
+    def record_period(self, period: float) -> None:
+        """One more measured period (s), the oldest of a full window dropped."""
+        self._periods[self._recorded % self._periods.size] = period
+        self._recorded += 1
+
+    @property
+    def periods(self) -> np.ndarray:
+        """The measured periods of the window (s), oldest first."""
+        size = self._periods.size
+        if self._recorded <= size:
+            return self._periods[: self._recorded].copy()
+        return np.roll(self._periods, -(self._recorded % size))
+
+    @property
+    def last_period(self) -> float:
+        """The newest measured period (s); 0 before the second tick."""
+        return float(self._periods[(self._recorded - 1) % self._periods.size]) if self._recorded else 0.0
+
     def jitter_p99(self) -> float:
         """p99 of |period − nominal| over the window (s)."""
-        if not self.periods:
+        count = min(self._recorded, self._periods.size)
+        if not count:
             return 0.0
-        return float(np.percentile(np.abs(np.asarray(self.periods) - self.period), 99))
+        return percentile(np.abs(self._periods[:count] - self.period), 99)
 
 
 class PhaseAligner:
@@ -125,11 +150,32 @@ class PhaseAligner:
         return step
 
 
+def percentile(values: np.ndarray, q: float) -> float:
+    """``np.percentile(values, q)`` (linear interpolation) by a partial sort around the two
+    neighbouring ranks: ~10× faster on a loop's window of 1000 samples."""
+    position = q / 100.0 * (values.size - 1)
+    low = int(position)
+    high = min(low + 1, values.size - 1)
+    ranked = np.partition(values, (low, high))
+    return float(ranked[low] + (position - low) * (ranked[high] - ranked[low]))
+
+
 def percentiles(samples, quantiles=(50, 99)) -> list[float]:
     values = np.asarray(samples, dtype=float)
     if values.size == 0:
         return [float("nan")] * len(quantiles)
     return [float(np.percentile(values, q)) for q in quantiles]
+
+
+def freeze_heap() -> None:
+    """Collect once, then exempt every object alive now from later collections (``gc.freeze``).
+
+    Call it when a loop's process has made what it keeps. A full collection traverses every
+    tracked object: ~30,000 in a process with Talos loaded, 4-19 ms on the 2-core build VM (quiet
+    to loaded), i.e. two to ten missed 2 ms ticks. Frozen, the loop's collections see only what was
+    made since, which the loop mostly frees by reference counting: they stay under 0.1 ms."""
+    gc.collect()
+    gc.freeze()
 
 
 def realtime_priority(priority: int, loop: str) -> str:

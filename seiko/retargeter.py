@@ -243,9 +243,12 @@ class Retargeter:
 
     def _wrench_problem(self, wrench: np.ndarray) -> str | None:
         spec = self.preset.external_wrench
-        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+        # In plain floats: a sensor's wrench arrives every tick, and numpy's per-call cost is
+        # most of the check at six numbers.
+        values = wrench.tolist() if wrench.shape == (6,) else None
+        if values is None or not all(map(math.isfinite, values)):
             return "a wrench is 6 finite numbers [fx, fy, fz, tx, ty, tz]"
-        if np.linalg.norm(wrench[:3]) > spec.max_force or np.linalg.norm(wrench[3:]) > spec.max_torque:
+        if math.hypot(*values[:3]) > spec.max_force or math.hypot(*values[3:]) > spec.max_torque:
             return f"wrench beyond {spec.max_force:.0f} N / {spec.max_torque:.0f} Nm"
         return None
 

@@ -9,6 +9,7 @@ next step. No clamp.
 
 from __future__ import annotations
 
+import numpy as np
 import pinocchio as pin
 
 from seiko.contact import EffectorState
@@ -29,7 +30,8 @@ class ContactHold(Equality):
         out[:, : lin.variables.nv] = J if self.contact.is_plane else J[:3]
 
     def rhs(self, lin: Linearization, out) -> None:
-        contact, placement, inv_dt = self.contact, lin.placement(self.contact), 1.0 / lin.dt
-        out[:3] = (contact.target_position - placement.translation) * inv_dt
+        contact, inv_dt = self.contact, 1.0 / lin.dt
+        position, rotation = lin.pose(contact)
+        np.multiply(contact.target_position - position, inv_dt, out=out[:3])
         if contact.is_plane:
-            out[3:] = pin.log3(contact.target_rotation @ placement.rotation.T) * inv_dt
+            np.multiply(pin.log3(contact.target_rotation @ rotation.T), inv_dt, out=out[3:])

@@ -31,13 +31,13 @@ class GraspClosure(Equality):
 
     def matrix(self, lin: Linearization, out) -> None:
         J_l, J_r = lin.jacobians[self.left.name], lin.jacobians[self.right.name]
-        left, right = lin.placement(self.left), lin.placement(self.right)
-        R_l, nv = left.rotation, lin.variables.nv
-        out[:3, :nv] = R_l.T @ (J_r[:3] - J_l[:3] + skew(right.translation - left.translation) @ J_l[3:])
+        (p_l, R_l), (p_r, _) = lin.pose(self.left), lin.pose(self.right)
+        nv = lin.variables.nv
+        out[:3, :nv] = R_l.T @ (J_r[:3] - J_l[:3] + skew(p_r - p_l) @ J_l[3:])
         out[3:, :nv] = R_l.T @ (J_r[3:] - J_l[3:])
 
     def rhs(self, lin: Linearization, out) -> None:
-        left, right = lin.placement(self.left), lin.placement(self.right)
-        R_l, inv_dt = left.rotation, 1.0 / lin.dt
-        out[:3] = (self.closure.translation - R_l.T @ (right.translation - left.translation)) * inv_dt
-        out[3:] = pin.log3(self.closure.rotation @ (R_l.T @ right.rotation).T) * inv_dt
+        (p_l, R_l), (p_r, R_r) = lin.pose(self.left), lin.pose(self.right)
+        inv_dt = 1.0 / lin.dt
+        out[:3] = (self.closure.translation - R_l.T @ (p_r - p_l)) * inv_dt
+        out[3:] = pin.log3(self.closure.rotation @ (R_l.T @ R_r).T) * inv_dt

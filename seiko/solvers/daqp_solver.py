@@ -61,8 +61,9 @@ class DaqpSolver:
         rows[m_eq:] = problem.G
         upper[:n], upper[n : n + m_eq], upper[n + m_eq :] = problem.x_upper, problem.b, problem.g_upper
         lower[:n], lower[n : n + m_eq], lower[n + m_eq :] = problem.x_lower, problem.b, problem.g_lower
-        np.clip(upper, -_INF, _INF, out=upper)
-        np.clip(lower, -_INF, _INF, out=lower)
+        # ±inf to DAQP's ±1e30, by ufuncs in place (np.clip's wrapper costs more than the work).
+        for side in (upper, lower):
+            np.minimum(np.maximum(side, -_INF, out=side), _INF, out=side)
         H = np.ascontiguousarray(problem.P)
         f = np.ascontiguousarray(problem.c)
         # DAQP's update reads A's first row: a problem without rows (a fixed base in plain IK)

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from seiko.contact import EffectorState
-from seiko.filters import clamp_norm
+from seiko.filters.clamp import clamp_norm_into
 from seiko.linearization import Linearization, Variables
 from seiko.tasks.task import Task
 
@@ -37,7 +37,8 @@ class EffectorPoseTask(Task):
         out[:, : lin.variables.nv] = lin.jacobians[self.effector.name]
 
     def target(self, lin: Linearization, out: np.ndarray) -> None:
-        effector, placement = self.effector, lin.placement(self.effector)
+        effector = self.effector
+        position, rotation = lin.pose(effector)
         spec, inv_dt = effector.spec, 1.0 / lin.dt
-        out[:3] = clamp_norm(effector.target_position - placement.translation, spec.clamp_position) * inv_dt
-        out[3:] = clamp_norm(pin.log3(effector.target_rotation @ placement.rotation.T), spec.clamp_orientation) * inv_dt
+        clamp_norm_into(effector.target_position - position, spec.clamp_position, inv_dt, out[:3])
+        clamp_norm_into(pin.log3(effector.target_rotation @ rotation.T), spec.clamp_orientation, inv_dt, out[3:])

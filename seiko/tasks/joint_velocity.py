@@ -16,12 +16,18 @@ class JointVelocityTask(DiagonalTask):
 
     def __init__(self, weight: float) -> None:
         self.weight = weight
+        self._weights = self._target = np.zeros(0)
 
     def columns(self, variables: Variables) -> slice:
         return variables.joints
 
     def weights(self, lin: Linearization) -> np.ndarray:
-        return np.full(lin.variables.nv - lin.variables.nb, self.weight)
+        nj = lin.variables.nv - lin.variables.nb
+        if self._weights.shape[0] != nj:
+            self._weights, self._target = np.full(nj, self.weight), np.zeros(nj)
+            self._weights.flags.writeable = self._target.flags.writeable = False
+        return self._weights
 
     def target(self, lin: Linearization) -> np.ndarray:
-        return np.zeros(lin.variables.nv - lin.variables.nb)
+        self.weights(lin)
+        return self._target

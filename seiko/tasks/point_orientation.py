@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from seiko.contact import EffectorState
-from seiko.filters import clamp_norm
+from seiko.filters.clamp import clamp_norm_into
 from seiko.linearization import Linearization, Variables
 from seiko.tasks.task import Task
 
@@ -33,6 +33,6 @@ class PointOrientationTask(Task):
         out[:, : lin.variables.nv] = lin.jacobians[self.effector.name][3:]
 
     def target(self, lin: Linearization, out: np.ndarray) -> None:
-        effector, placement = self.effector, lin.placement(self.effector)
-        error = pin.log3(effector.target_rotation @ placement.rotation.T)
-        out[:] = clamp_norm(error, effector.spec.clamp_orientation) / lin.dt
+        effector = self.effector
+        error = pin.log3(effector.target_rotation @ lin.pose(effector)[1].T)
+        clamp_norm_into(error, effector.spec.clamp_orientation, 1.0 / lin.dt, out)

@@ -21,13 +21,20 @@ class PostureTask(DiagonalTask):
     def __init__(self, weight: float, clamp: float, reference: Callable[[], np.ndarray], nq_base: int) -> None:
         """``reference()``: the joint posture (nj) at this step (the owner may change it)."""
         self.weight, self.clamp, self.reference, self.nq_base = weight, clamp, reference, nq_base
+        self._weights = np.zeros(0)
 
     def columns(self, variables: Variables) -> slice:
         return variables.joints
 
     def weights(self, lin: Linearization) -> np.ndarray:
-        return np.full(lin.variables.nv - lin.variables.nb, self.weight)
+        nj = lin.variables.nv - lin.variables.nb
+        if self._weights.shape[0] != nj:
+            self._weights = np.full(nj, self.weight)
+            self._weights.flags.writeable = False
+        return self._weights
 
     def target(self, lin: Linearization) -> np.ndarray:
-        error = np.clip(self.reference() - lin.q[self.nq_base :], -self.clamp, self.clamp)
-        return error / lin.dt
+        error = self.reference() - lin.q[self.nq_base :]
+        # minimum/maximum in place: np.clip's Python wrapper costs more than the clipping here.
+        np.minimum(np.maximum(error, -self.clamp, out=error), self.clamp, out=error)
+        return np.divide(error, lin.dt, out=error)

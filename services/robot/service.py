@@ -57,7 +57,7 @@ from seiko.protocol import (
     WrenchFrame,
     encode_info,
 )
-from seiko.rate_loop import SPIN, PhaseAligner, RateLoop, percentiles, realtime_priority
+from seiko.rate_loop import SPIN, PhaseAligner, RateLoop, freeze_heap, percentiles, realtime_priority
 from seiko.retargeter import Retargeter
 from seiko.robot import Robot
 from seiko.services import session as zsession
@@ -178,6 +178,9 @@ class RobotService:
         # Joint states wake the lock-step loop: a callback.
         self._joints_sub = s.declare_subscriber(k.joints_state, inbox.on_joint_state)
         self._wrenches: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
+        # effector -> the array the retargeter holds since this loop last set it: re-set only
+        # when a new wrench arrives or something else (a freeze, a reset) replaced it.
+        self._applied_wrenches: dict[str, np.ndarray] = {}
         self._reference_pub = zsession.declare_publisher(s, k.reference, "reference")
         self._status_pub = zsession.declare_publisher(s, k.status, "status")
         self._info_queryable = s.declare_queryable(k.info, self._on_info)
@@ -288,6 +291,7 @@ class RobotService:
 
     def run(self, stop: threading.Event) -> dict:
         self.initialize(stop)
+        freeze_heap()
         if self.config.realtime_priority:
             self.events.append(realtime_priority(self.config.realtime_priority, "control loop"))
         if self.config.lockstep:
@@ -327,7 +331,7 @@ class RobotService:
 
     def log_loop_changes(self, now: float) -> None:
         """Overrun bursts and the adapter's joint states stopping, as they happen (not per tick)."""
-        period = self.loop.periods[-1] if self.loop.periods else 0.0
+        period = self.loop.last_period
         for line in (self.watch_overruns.update(now, self.loop.overruns, period), self.watch_joint_states.check(now)):
             if line:
                 log.warning("%s", line)
@@ -601,12 +605,18 @@ class RobotService:
                 _, rotation = self.retargeter.effector_pose(name)
                 wrench = np.concatenate((rotation @ wrench[:3], rotation @ wrench[3:]))
             self._wrenches[name] = (wrench, received.arrival)
+            self._applied_wrenches.pop(name, None)
         if not self.config.admittance:
             return
+        held = self.retargeter.external_wrenches
         for name, (wrench, arrival) in self._wrenches.items():
-            # Pushes act even while the operator's targets are frozen: the robot stays compliant.
+            # Pushes act even while the operator's targets are frozen (a freeze drops the held
+            # wrench; it is set again here): the robot stays compliant.
             fresh = now - arrival < self.config.wrench_timeout
+            if held[name] is self._applied_wrenches.get(name) and (fresh or not held[name].any()):
+                continue
             reason = self.retargeter.set_external_wrench(name, wrench if fresh else None)
+            self._applied_wrenches[name] = held[name]
             if reason:
                 self.reject(f"wrench/{name}: {reason}")
                 self._wrenches[name] = (np.zeros(6), arrival)
@@ -684,7 +694,7 @@ class RobotService:
     def summary(self) -> dict:
         step50, step99 = percentiles(self.step_times)
         solve50, solve99 = percentiles(self.solve_times)
-        periods = np.asarray(self.loop.periods)
+        periods = self.loop.periods
         age50, age99 = percentiles(self.command_ages)
         delay50, delay99 = percentiles(self.publish_delays)
         return {

@@ -186,3 +186,23 @@ def test_a_world_fixed_base_wrench_adds_its_rotation_terms(talos_robot: Robot, p
     assert np.abs(analytic - expected).max() < 1e-5
     local_fixed = static_residual_derivative(model, data, posture, fext, [])
     assert np.abs(local_fixed - expected).max() > 1.0
+
+
+def test_external_forces_add_up_on_a_joint_and_clear_to_zero(talos_robot: Robot):
+    """Wrenches on frames of one joint add up (each mapped to the joint by its placement); a
+    cleared vector holds nothing of the last step, so reusing it every step is safe."""
+    model = talos_robot.model
+    frame = talos_robot.frame_id("left_sole_link")
+    joint = model.frames[frame].parentJoint
+    first, second = np.array([1.0, -2.0, 300.0, 0.5, -0.4, 0.1]), np.array([-3.0, 4.0, 100.0, 0.2, 0.3, -0.2])
+    fext = ExternalForces(model)
+    fext.add_local(frame, first)
+    fext.add_local(frame, second)
+    at_joint = model.frames[frame].placement.toDualActionMatrix() @ (first + second)
+    assert np.allclose(fext.fext[joint].vector, at_joint)
+    fext.add_world_at_joint(1, np.eye(3), first)
+    assert np.allclose(fext.fext[1].vector, first)
+    fext.clear()
+    assert all(not force.vector.any() for force in fext.fext)
+    fext.add_local(frame, first)
+    assert np.allclose(fext.fext[joint].vector, model.frames[frame].placement.toDualActionMatrix() @ first)

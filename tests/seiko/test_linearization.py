@@ -19,8 +19,9 @@ def contact(talos_preset, talos_robot: Robot, name: str, wrench: list[float]) ->
     return state
 
 
-def test_the_residual_is_the_static_torque_of_every_wrench_on_the_robot(talos_preset, talos_robot: Robot):
-    """Feet (planes), a hand (a point force in a tilted contact frame) and a base payload."""
+def loaded_state(talos_preset, talos_robot: Robot):
+    """Talos at a random configuration with feet (planes) and a hand (a point force in a tilted
+    contact frame) loaded: its contacts and a fresh ``q``."""
     model = talos_robot.model
     rng = np.random.default_rng(11)
     delta = np.concatenate((rng.normal(scale=0.1, size=6), rng.normal(scale=0.2, size=talos_robot.nj)))
@@ -31,7 +32,13 @@ def test_the_residual_is_the_static_torque_of_every_wrench_on_the_robot(talos_pr
     ]
     hand = contact(talos_preset, talos_robot, "left_hand", [10.0, -20.0, 80.0])
     hand.contact_rotation = pin.rpy.rpyToMatrix(0.3, -1.2, 0.4)
-    contacts = [*feet, hand]
+    return q, [*feet, hand]
+
+
+def test_the_residual_is_the_static_torque_of_every_wrench_on_the_robot(talos_preset, talos_robot: Robot):
+    """Feet (planes), a hand (a point force in a tilted contact frame) and a base payload."""
+    model = talos_robot.model
+    q, contacts = loaded_state(talos_preset, talos_robot)
     base_wrench = np.array([10.0, -20.0, -80.0, 4.0, -5.0, 6.0])
     variables = Variables.of(talos_robot.nv, 6, contacts)
     data = model.createData()
@@ -48,3 +55,29 @@ def test_the_residual_is_the_static_torque_of_every_wrench_on_the_robot(talos_pr
     expected = static_residual(model, reference, q, fext)
     assert np.abs(expected).max() > 10.0  # a loaded state, not a zero vector
     assert np.allclose(lin.r0, expected, atol=1e-9)
+
+
+def test_the_wrench_columns_map_each_contact_wrench_and_the_poses_are_the_frames(talos_preset, talos_robot: Robot):
+    """E's columns of a plane are ``−J^Lᵀ`` (its wrench is local to the frame), those of a point
+    ``−J^W_linᵀ C``; ``pose`` is the frame's world placement at this state, read-only."""
+    model = talos_robot.model
+    q, contacts = loaded_state(talos_preset, talos_robot)
+    variables = Variables.of(talos_robot.nv, 6, contacts)
+    lin = linearize(
+        model, model.createData(), q, 0.002, variables, {c.name: c for c in contacts}, ExternalForces(model),
+        talos_robot.mass,
+    )
+    reference = model.createData()
+    pin.computeJointJacobians(model, reference, q)
+    pin.updateFramePlacements(model, reference)
+    for contact, columns in zip(contacts, variables.slices):
+        placement = reference.oMf[contact.frame_id]
+        position, rotation = lin.pose(contact)
+        assert np.allclose(position, placement.translation) and np.allclose(rotation, placement.rotation)
+        assert not position.flags.writeable and not rotation.flags.writeable
+        if contact.is_plane:
+            local = pin.getFrameJacobian(model, reference, contact.frame_id, pin.ReferenceFrame.LOCAL)
+            assert np.allclose(lin.E[:, columns], -local.T, atol=1e-12)
+        else:
+            world = pin.getFrameJacobian(model, reference, contact.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            assert np.allclose(lin.E[:, columns], -world[:3].T @ contact.contact_rotation, atol=1e-12)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import textwrap
 import time
 
 import numpy as np
 import pytest
 
-from seiko.rate_loop import PhaseAligner, RateLoop
+from seiko.rate_loop import PhaseAligner, RateLoop, percentile
 
 PERIOD = 0.002
 
@@ -43,6 +46,27 @@ def test_an_input_without_a_fixed_phase_keeps_the_shifts_bounded():
     assert abs(total) < 5000 * aligner.max_shift
 
 
+@pytest.mark.parametrize("size", [1, 2, 7, 1000])
+@pytest.mark.parametrize("q", [0, 50, 99, 100])
+def test_percentile_is_numpys(size: int, q: float):
+    values = np.random.default_rng(size).normal(size=size)
+    assert percentile(values, q) == pytest.approx(np.percentile(values, q), rel=1e-12, abs=1e-15)
+
+
+def test_the_period_window_keeps_the_newest_periods_in_order_and_their_jitter():
+    loop = RateLoop(500, window=4)
+    assert loop.last_period == 0.0 and loop.periods.size == 0 and loop.jitter_p99() == 0.0
+    for period in (0.0021, 0.0019, 0.0030):
+        loop.record_period(period)
+    np.testing.assert_array_equal(loop.periods, [0.0021, 0.0019, 0.0030])
+    for period in (0.0020, 0.0022, 0.0018):
+        loop.record_period(period)
+    # Full window: the two oldest dropped, the rest oldest first.
+    np.testing.assert_array_equal(loop.periods, [0.0030, 0.0020, 0.0022, 0.0018])
+    assert loop.last_period == 0.0018
+    assert loop.jitter_p99() == pytest.approx(np.percentile([0.0010, 0.0, 0.0002, 0.0002], 99))
+
+
 def test_the_loop_keeps_its_rate_and_counts_overruns_without_losing_its_grid():
     loop = RateLoop(500)
     starts = [loop.wait() for _ in range(50)]
@@ -72,3 +96,29 @@ def test_without_spin_the_loop_sleeps_to_its_deadline_and_never_starts_a_tick_ea
         assert loop.wait() >= deadline
     with pytest.raises(ValueError, match="spin"):
         RateLoop(500, spin=PERIOD)
+
+
+def test_freeze_heap_takes_what_lives_out_of_the_collector_and_still_collects_new_cycles():
+    """In a process of its own: a frozen heap stays frozen for the rest of the process."""
+    child = textwrap.dedent(
+        """
+        import gc
+        from seiko.rate_loop import freeze_heap
+        kept = [object() for _ in range(1000)]
+        doomed = []
+        doomed.append(doomed)
+        del doomed
+        freeze_heap()
+        assert gc.get_freeze_count() > 1000
+        tracked = {id(o) for o in gc.get_objects()}
+        assert id(kept) not in tracked
+        cycle = []
+        cycle.append(cycle)
+        del cycle
+        assert gc.collect() >= 1
+        print("ok")
+        """
+    )
+    result = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "ok"

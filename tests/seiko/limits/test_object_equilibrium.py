@@ -26,5 +26,5 @@ def test_the_static_grasp_balances_the_object_and_rates_change_it_linearly(arms)
     x[lin.variables.of_contact(arms.hands[0].name)] = [0.0, 10.0, 0.0, 0.0, 0.0, 0.0]
     change = A @ x
     assert np.linalg.norm(change[:3]) == pytest.approx(0.002 * 10.0)
-    lever = lin.placement(arms.hands[0]).translation - arms.object_position
+    lever = lin.data.oMf[arms.hands[0].frame_id].translation - arms.object_position
     assert change[3:] == pytest.approx(np.cross(lever, change[:3]))

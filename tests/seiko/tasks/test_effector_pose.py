@@ -15,7 +15,7 @@ def test_the_target_is_the_clamped_pose_error_over_dt(moving):
     task.matrix(lin, A)
     task.target(lin, b)
     assert np.array_equal(A[:, : seiko.nv], lin.jacobians["left_hand"])
-    placement = lin.placement(hand)
+    placement = lin.data.oMf[hand.frame_id]
     error = hand.target_position - placement.translation
     clamp = hand.spec.clamp_position
     expected = error if np.linalg.norm(error) <= clamp else error * clamp / np.linalg.norm(error)
@@ -29,7 +29,7 @@ def test_the_target_is_the_clamped_pose_error_over_dt(moving):
 def test_a_far_target_asks_for_a_bounded_velocity(moving):
     seiko, lin = moving.seiko, moving.seiko.linearization
     hand = seiko.effectors["left_hand"]
-    hand.target_position = lin.placement(hand).translation + np.array([10.0, 0.0, 0.0])
+    hand.target_position = lin.data.oMf[hand.frame_id].translation + np.array([10.0, 0.0, 0.0])
     b = np.zeros(6)
     EffectorPoseTask(hand).target(lin, b)
     assert np.linalg.norm(b[:3]) == pytest.approx(hand.spec.clamp_position / lin.dt)

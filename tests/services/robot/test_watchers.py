@@ -129,7 +129,7 @@ def test_the_service_logs_an_overrun_burst(service: RobotService, caplog: pytest
     caplog.set_level(logging.INFO, logger="seiko.robot")
     now = time.perf_counter()
     service.loop.overruns += 3  # what three late ticks of the loop leave behind
-    service.loop.periods.append(0.0125)
+    service.loop.record_period(0.0125)
     service.log_loop_changes(now)
     service.log_loop_changes(now + 1.5)
     assert robot_lines(caplog) == ["overruns: 3 late ticks in 0.0 s, worst period 12.5 ms (nominal 2.0 ms)"]
