@@ -96,6 +96,8 @@ class EmulatedMotor(abc.ABC):
         self.error = 0  # protocol error code latched by inject_error, 0 = none
         self.sticky = False  # the error survives clear-error frames (a fault that is still there)
         self.muted = False
+        self.frames = 0  # frames handled
+        self.enables = self.disables = 0  # enable / disable frames among them
         self._last = time.monotonic()
 
     @abc.abstractmethod
@@ -129,6 +131,12 @@ class EmulatedMotor(abc.ABC):
     @abc.abstractmethod
     def handle(self, msg: can.Message, now: float) -> list[can.Message]:
         """React to a frame addressed to this actuator; returns the frames it sends back."""
+
+    def describe(self) -> str:
+        """Its state and what it was sent, for the log at shutdown."""
+        return (f"{'enabled' if self.enabled else 'disabled'}, error {self.error:#x}, position "
+                f"{self.position:.4f} rad (motor), {self.frames} frames of which {self.enables} enable "
+                f"and {self.disables} disable")
 
     def cyclic(self, now: float) -> list[can.Message]:
         """Frames due by ``now`` from periodic transmission."""
@@ -167,11 +175,14 @@ class MitMotor(EmulatedMotor):
         self.advance(now)
         data = bytes(msg.data)
         code = mit.special_code(data)
+        self.frames += 1
         if code == mit.ENABLE:
+            self.enables += 1
             if self.firmware != "damiao":
                 self.clear_error()
             self.enabled = not self.error
         elif code == mit.DISABLE:
+            self.disables += 1
             self.enabled = False
         elif code == mit.SET_ZERO:
             self.position = 0.0
@@ -236,7 +247,10 @@ class ODriveMotor(EmulatedMotor):
             return []
         self.advance(now)
         _, cmd, values = decoded
+        self.frames += 1
         if cmd == odrive.SET_AXIS_STATE:
+            self.enables += values[0] == odrive.AXIS_STATE_CLOSED_LOOP_CONTROL
+            self.disables += values[0] == odrive.AXIS_STATE_IDLE
             if values[0] == odrive.AXIS_STATE_CLOSED_LOOP_CONTROL and not self.error:
                 self.input_pos = self.position / odrive.TURN
                 self.input_vel = self.input_torque = 0.0
@@ -538,6 +552,8 @@ def main(argv: list[str] | None = None) -> int:
         stop.wait()
     finally:
         emulator.stop()
+        for name, motor in emulator.motors.items():
+            log.info("motor %s: %s", name, motor.describe())
     return 0
 
 

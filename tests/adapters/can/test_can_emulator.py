@@ -66,6 +66,10 @@ def test_damiao_enable_track_disable_and_error(mit_rig):
     # set zero: the current position becomes 0
     exchange(host, 0x01, codec.disable()[0].data, 0x11)
     assert abs(codec.decode(exchange(host, 0x01, codec.set_zero()[0].data, 0x11)).position) < 1e-3
+    # What it was sent, for the log at shutdown: 158 frames, among them three enables and one disable.
+    motor = emu.motors["dm"]
+    assert (motor.frames, motor.enables, motor.disables) == (158, 3, 1)
+    assert motor.describe().startswith("disabled, error 0x0, position 0.0000 rad (motor), 158 frames of which 3 enable and 1 disable")
 
 
 def test_cubemars_reply_and_mute(mit_rig):

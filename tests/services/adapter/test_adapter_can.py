@@ -31,6 +31,8 @@ def test_references_drive_emulated_motors_over_a_zenoh_can_gateway(stack, tmp_pa
         emulator.terminate()
         emulator.wait(10)
         log.close()
+        # Shown by pytest when the test fails: what each emulated motor was sent and ended as.
+        print((tmp_path / "emulator.log").read_text())
 
 
 def _run(stack, tmp_path, gateway) -> None:
