@@ -15,6 +15,13 @@ from seiko.stop_signals import stop_on_signals
 
 stop = threading.Event()
 stop_on_signals(stop, grace=float(sys.argv[1]))
+if sys.argv[2] == "signal-inside-the-event":
+    import signal
+    # What stop.wait() and stop.set() do for a few bytecodes: hold the event's lock. Signals
+    # arriving then run their handler right here, in this thread.
+    with stop._cond:
+        signal.raise_signal(signal.SIGTERM)
+        signal.raise_signal(signal.SIGINT)
 print("ready", flush=True)
 stop.wait()
 
@@ -61,3 +68,11 @@ def test_a_second_signal_does_not_push_the_deadline_back():
     # deadline, it would never fire while they come.
     assert wait_until(lambda: process.send_signal(signal.SIGINT) or process.poll() is not None, 60.0, 0.1)
     assert process.returncode == 1, process.communicate()
+
+
+def test_signals_while_the_event_is_held_still_stop_the_process():
+    """A handler that set the event itself would wait for the lock its own thread holds."""
+    process = child(grace=5.0, shutdown="signal-inside-the-event")
+    out, err = process.communicate(timeout=60)
+    assert process.returncode == 0 and out == "stopped cleanly\n", (out, err)
+    assert "Timeout" not in err
