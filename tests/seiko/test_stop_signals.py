@@ -72,7 +72,9 @@ def test_a_second_signal_does_not_push_the_deadline_back():
 
 def test_signals_while_the_event_is_held_still_stop_the_process():
     """A handler that set the event itself would wait for the lock its own thread holds."""
-    process = child(grace=5.0, shutdown="signal-inside-the-event")
-    out, err = process.communicate(timeout=60)
-    assert process.returncode == 0 and out == "stopped cleanly\n", (out, err)
-    assert "Timeout" not in err
+    # Read whole (not through ``child``): both lines come at once, and a readline's buffer would
+    # keep the second from ``communicate``.
+    process = subprocess.run([sys.executable, "-c", CHILD, "5.0", "signal-inside-the-event"],
+                             capture_output=True, text=True, timeout=60)
+    assert process.returncode == 0 and process.stdout == "ready\nstopped cleanly\n", process
+    assert "Timeout" not in process.stderr
