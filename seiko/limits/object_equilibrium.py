@@ -45,9 +45,7 @@ class ObjectEquilibrium(Equality):
 
     def matrix(self, lin: Linearization, out) -> None:
         com = self.com()
-        self._X = [
-            wrench_to_object(lin.pose(h)[1], lin.pose(h)[0], com) for h in self.hands
-        ]
+        self._X = [wrench_to_object(rotation, position, com) for position, rotation in map(lin.pose, self.hands)]
         for hand, X in zip(self.hands, self._X):
             out[:, lin.variables.of_contact(hand.name)] = lin.dt * X
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from seiko.linearization import Linearization, Variables
-from seiko.tasks.task import DiagonalTask
+from seiko.tasks.task import DiagonalTask, constant
 
 
 class JointVelocityTask(DiagonalTask):
@@ -16,18 +16,12 @@ class JointVelocityTask(DiagonalTask):
 
     def __init__(self, weight: float) -> None:
         self.weight = weight
-        self._weights = self._target = np.zeros(0)
 
     def columns(self, variables: Variables) -> slice:
         return variables.joints
 
     def weights(self, lin: Linearization) -> np.ndarray:
-        nj = lin.variables.nv - lin.variables.nb
-        if self._weights.shape[0] != nj:
-            self._weights, self._target = np.full(nj, self.weight), np.zeros(nj)
-            self._weights.flags.writeable = self._target.flags.writeable = False
-        return self._weights
+        return constant(lin.variables.nv - lin.variables.nb, self.weight)
 
     def target(self, lin: Linearization) -> np.ndarray:
-        self.weights(lin)
-        return self._target
+        return constant(lin.variables.nv - lin.variables.nb, 0.0)

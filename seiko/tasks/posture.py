@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 
 from seiko.linearization import Linearization, Variables
-from seiko.tasks.task import DiagonalTask
+from seiko.tasks.task import DiagonalTask, constant
 
 
 class PostureTask(DiagonalTask):
@@ -21,17 +21,12 @@ class PostureTask(DiagonalTask):
     def __init__(self, weight: float, clamp: float, reference: Callable[[], np.ndarray], nq_base: int) -> None:
         """``reference()``: the joint posture (nj) at this step (the owner may change it)."""
         self.weight, self.clamp, self.reference, self.nq_base = weight, clamp, reference, nq_base
-        self._weights = np.zeros(0)
 
     def columns(self, variables: Variables) -> slice:
         return variables.joints
 
     def weights(self, lin: Linearization) -> np.ndarray:
-        nj = lin.variables.nv - lin.variables.nb
-        if self._weights.shape[0] != nj:
-            self._weights = np.full(nj, self.weight)
-            self._weights.flags.writeable = False
-        return self._weights
+        return constant(lin.variables.nv - lin.variables.nb, self.weight)
 
     def target(self, lin: Linearization) -> np.ndarray:
         error = self.reference() - lin.q[self.nq_base :]

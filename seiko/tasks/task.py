@@ -17,6 +17,8 @@ subclass ``Task`` and pass it to ``SeikoQP.add_task``; it is then part of every 
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from seiko.linearization import Linearization, Variables
@@ -51,3 +53,12 @@ class DiagonalTask:
 
     def target(self, lin: Linearization) -> np.ndarray:
         raise NotImplementedError
+
+
+@lru_cache(maxsize=64)
+def constant(size: int, value: float) -> np.ndarray:
+    """A read-only vector of ``size`` times ``value``, made once: the diagonal tasks' constant
+    weights and targets, read at every step."""
+    vector = np.full(size, value)
+    vector.flags.writeable = False
+    return vector

@@ -178,9 +178,6 @@ class RobotService:
         # Joint states wake the lock-step loop: a callback.
         self._joints_sub = s.declare_subscriber(k.joints_state, inbox.on_joint_state)
         self._wrenches: dict[str, tuple[np.ndarray, float]] = {}  # effector -> (world wrench, arrival)
-        # effector -> the array the retargeter holds since this loop last set it: re-set only
-        # when a new wrench arrives or something else (a freeze, a reset) replaced it.
-        self._applied_wrenches: dict[str, np.ndarray] = {}
         self._reference_pub = zsession.declare_publisher(s, k.reference, "reference")
         self._status_pub = zsession.declare_publisher(s, k.status, "status")
         self._info_queryable = s.declare_queryable(k.info, self._on_info)
@@ -605,18 +602,12 @@ class RobotService:
                 _, rotation = self.retargeter.effector_pose(name)
                 wrench = np.concatenate((rotation @ wrench[:3], rotation @ wrench[3:]))
             self._wrenches[name] = (wrench, received.arrival)
-            self._applied_wrenches.pop(name, None)
         if not self.config.admittance:
             return
-        held = self.retargeter.external_wrenches
         for name, (wrench, arrival) in self._wrenches.items():
-            # Pushes act even while the operator's targets are frozen (a freeze drops the held
-            # wrench; it is set again here): the robot stays compliant.
+            # Pushes act even while the operator's targets are frozen: the robot stays compliant.
             fresh = now - arrival < self.config.wrench_timeout
-            if held[name] is self._applied_wrenches.get(name) and (fresh or not held[name].any()):
-                continue
             reason = self.retargeter.set_external_wrench(name, wrench if fresh else None)
-            self._applied_wrenches[name] = held[name]
             if reason:
                 self.reject(f"wrench/{name}: {reason}")
                 self._wrenches[name] = (np.zeros(6), arrival)
