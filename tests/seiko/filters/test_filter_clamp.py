@@ -196,7 +196,12 @@ def test_orientation_projection(c, radius, w):
     point = rotation(3.0 * w) @ center
     out = clamp_orientation_into_sphere(center, radius, point)
     full = pin.log3(point @ center.T)
-    if np.linalg.norm(full) <= radius:
+    distance = np.linalg.norm(full)
+    if abs(distance - radius) < 1e-12:
+        # On the sphere to rounding (run 230: 0.05999999999999999 by log3, just above 0.06 by the
+        # quaternion offset the clamp uses): left as it is or projected onto itself.
+        np.testing.assert_allclose(out, point, atol=1e-12)
+    elif distance < radius:
         assert np.array_equal(out, point)
     else:
         # On the geodesic from the center towards the point, at the radius.
