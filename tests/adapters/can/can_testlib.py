@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from harness import wait_until
 
 from seiko.adapters.can.driver import CanJointDriver
 
@@ -62,7 +63,10 @@ class Sniffer:
 
     Frames are stamped with the virtual bus's send time (``time.time()``), not
     with when this sniffer's thread got round to them, so compare with ``time.time()``.
+    Its thread may lag behind the wire on a busy machine: ``flush`` before reading what was sent.
     """
+
+    MARKER_ID = 0x7FF  # no joint map here uses it; the driver and the emulator ignore it
 
     def __init__(self, channel: str) -> None:
         import threading
@@ -71,14 +75,33 @@ class Sniffer:
 
         self.frames: list[tuple[float, can.Message]] = []
         self._lock = threading.Lock()
+        self._markers_seen = 0
         self.bus = can.Bus(interface="virtual", channel=channel)
+        self._marker_bus = can.Bus(interface="virtual", channel=channel)
         self.notifier = can.Notifier(self.bus, [self._on_message], timeout=0.05)
 
     def _on_message(self, msg) -> None:
         with self._lock:
-            self.frames.append((msg.timestamp, msg))
+            if msg.arbitration_id == self.MARKER_ID:
+                self._markers_seen += 1
+            else:
+                self.frames.append((msg.timestamp, msg))
+
+    def flush(self, timeout: float = 5.0) -> None:
+        """Return once every frame sent before the call is recorded.
+
+        A virtual bus hands a frame to every node's queue as it is sent, so a marker sent now
+        arrives after all of them."""
+        import can
+
+        with self._lock:
+            expected = self._markers_seen + 1
+        self._marker_bus.send(can.Message(arbitration_id=self.MARKER_ID, is_extended_id=False))
+        if not wait_until(lambda: self._markers_seen >= expected, timeout):
+            raise TimeoutError(f"the sniffer did not record its marker within {timeout} s")
 
     def snapshot(self, arbitration_id: int | None = None, since: float = 0.0):
+        """The frames sent since ``since`` (all of them, once ``flush`` has returned)."""
         with self._lock:
             return [
                 (t, m)
@@ -89,8 +112,7 @@ class Sniffer:
     def close(self) -> None:
         self.notifier.stop()
         self.bus.shutdown()
-
-
+        self._marker_bus.shutdown()
 
 
 def track(

@@ -31,6 +31,14 @@ def joint_status(driver: CanJointDriver, name: str):
     return next(j for j in driver.status().joints if j.name == name)
 
 
+def record_what_it_sends(driver: CanJointDriver, sniffer: Sniffer, ticks: int) -> None:
+    """Let the driver's loop run ``ticks`` more ticks (to send anything more it would), then
+    have the sniffer record every frame sent so far."""
+    start = driver.status().timing.ticks
+    assert wait_until(lambda: driver.status().timing.ticks >= start + ticks, 5.0)
+    sniffer.flush()
+
+
 @pytest.fixture
 def small(prefix):
     """Two MIT joints (Damiao with a 2:1 reversed transmission, AK) at 500 Hz, plus a bus sniffer."""
@@ -112,6 +120,7 @@ def test_commands_are_clamped_and_slew_limited(small):
     assert driver.state().positions[0] == pytest.approx(1.0, abs=0.01)
     assert driver.state().positions[1] == pytest.approx(-2.0, abs=0.01)
     command_for(0.3, torques=[100.0, -100.0])  # and beyond the torque limits
+    sniffer.flush()
     frames = [m for _, m in sniffer.snapshot(0x01, since) if mit.special_code(bytes(m.data)) is None]
     sent = [mit.unpack_command(bytes(m.data), dm.ranges) for m in frames]
     q = np.array([dm.transmission.position_to_joint(c.position) for c in sent])
@@ -131,6 +140,7 @@ def test_enable_zero_disable_sequences_on_the_wire(small):
     assert wait_until(lambda: emu.motors["dm"].position == 0.0 and emu.motors["ak"].position == 0.0, 1.0)
     since = time.time()
     assert driver.enable()
+    sniffer.flush()
     codes = [mit.special_code(bytes(m.data)) for _, m in sniffer.snapshot(0x01, since)]
     assert codes[:2] == [mit.CLEAR_ERROR, mit.ENABLE]  # Damiao: clear error, then enable
     assert mit.special_code(bytes(sniffer.snapshot(0x02, since)[0][1].data)) == mit.ENABLE  # AK: no clear frame
@@ -143,7 +153,7 @@ def test_enable_zero_disable_sequences_on_the_wire(small):
     since = time.time()
     driver.disable()
     assert wait_until(lambda: not emu.motors["dm"].enabled and not emu.motors["ak"].enabled, 1.0)
-    time.sleep(0.1)
+    record_what_it_sends(driver, sniffer, ticks=25)
     after = [mit.special_code(bytes(m.data)) for _, m in sniffer.snapshot(0x01, since)]
     assert after[after.index(mit.DISABLE) :] == [mit.DISABLE] * 3  # repeated, then silence
     assert driver.status().mode == DriverMode.DISABLED
@@ -191,7 +201,7 @@ def test_watchdog_damping_then_disable(small):
     assert wait_until(lambda: driver.status().mode == DriverMode.DISABLED, 2.0)
     assert "watchdog" in driver.status().reason
     assert wait_until(lambda: not emu.motors["dm"].enabled and not emu.motors["ak"].enabled, 0.5)
-    time.sleep(0.05)
+    record_what_it_sends(driver, sniffer, ticks=25)
 
     dm = jm.joints[0]
     frames = [(t, m) for t, m in sniffer.snapshot(0x01, last_command)]
