@@ -39,10 +39,9 @@ def record_what_it_sends(driver: CanJointDriver, sniffer: Sniffer, ticks: int) -
     sniffer.flush()
 
 
-@pytest.fixture
-def small(prefix):
+def small_rig(prefix: str, **driver_settings: float):
     """Two MIT joints (Damiao with a 2:1 reversed transmission, AK) at 500 Hz, plus a bus sniffer."""
-    jm = loads_joint_map(SMALL_MIT_MAP).with_buses("virtual", prefix)
+    jm = loads_joint_map(SMALL_MIT_MAP).with_buses("virtual", prefix).with_driver(**driver_settings)
     emu = MotorEmulator(jm)
     emu.start()
     sniffer = Sniffer(prefix + "can0")
@@ -52,6 +51,18 @@ def small(prefix):
     driver.stop()
     sniffer.close()
     emu.stop()
+
+
+@pytest.fixture
+def small(prefix):
+    yield from small_rig(prefix)
+
+
+@pytest.fixture
+def patient(prefix):
+    """The small rig with watchdogs of a second: for tests about what is sent while commanding,
+    which a stall of this process (110 ms in CI run 262, the emulator's threads stalled too) would otherwise turn into a test of the watchdog."""
+    yield from small_rig(prefix, command_timeout=1.0, reply_timeout=1.0, damping_timeout=1.0)
 
 
 def test_twelve_joints_track_a_sine(quadruped):
@@ -104,8 +115,8 @@ def test_twelve_joints_track_a_sine(quadruped):
         emu.stop()
 
 
-def test_commands_are_clamped_and_slew_limited(small):
-    driver, emu, sniffer, jm = small
+def test_commands_are_clamped_and_slew_limited(patient):
+    driver, emu, sniffer, jm = patient
     assert driver.enable()
     dm = jm.joints[0]  # limits [-1, 1] rad, 10 rad/s, 500 Hz -> 0.02 rad per tick
     since = time.time()
@@ -120,6 +131,8 @@ def test_commands_are_clamped_and_slew_limited(small):
     assert driver.state().positions[0] == pytest.approx(1.0, abs=0.01)
     assert driver.state().positions[1] == pytest.approx(-2.0, abs=0.01)
     command_for(0.3, torques=[100.0, -100.0])  # and beyond the torque limits
+    status = driver.status()
+    assert status.mode == DriverMode.ENABLED and not status.faults, f"commanding was interrupted: {status.reason}, {status.faults}"
     sniffer.flush()
     frames = [m for _, m in sniffer.snapshot(0x01, since) if mit.special_code(bytes(m.data)) is None]
     sent = [mit.unpack_command(bytes(m.data), dm.ranges) for m in frames]
