@@ -66,7 +66,7 @@ class Sniffer:
     Its thread may lag behind the wire on a busy machine: ``flush`` before reading what was sent.
     """
 
-    MARKER_ID = 0x7FF  # no joint map here uses it; the driver and the emulator ignore it
+    MARKER_ID = 0x7FF  # no motor of the small rig answers to it; the driver and the emulator ignore it
 
     def __init__(self, channel: str) -> None:
         import threading

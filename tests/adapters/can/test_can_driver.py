@@ -61,7 +61,8 @@ def small(prefix):
 @pytest.fixture
 def patient(prefix):
     """The small rig with watchdogs of a second: for tests about what is sent while commanding,
-    which a stall of this process (110 ms in CI run 262, the emulator's threads stalled too) would otherwise turn into a test of the watchdog."""
+    which a stall of this process (110 ms in CI run 262, the emulator's threads stalled too)
+    would otherwise turn into a test of the watchdog."""
     yield from small_rig(prefix, command_timeout=1.0, reply_timeout=1.0, damping_timeout=1.0)
 
 
@@ -132,7 +133,9 @@ def test_commands_are_clamped_and_slew_limited(patient):
     assert driver.state().positions[1] == pytest.approx(-2.0, abs=0.01)
     command_for(0.3, torques=[100.0, -100.0])  # and beyond the torque limits
     status = driver.status()
-    assert status.mode == DriverMode.ENABLED and not status.faults, f"commanding was interrupted: {status.reason}, {status.faults}"
+    assert status.mode == DriverMode.ENABLED and not status.faults, (
+        f"commanding was interrupted: {status.reason}, {status.faults}"
+    )
     sniffer.flush()
     frames = [m for _, m in sniffer.snapshot(0x01, since) if mit.special_code(bytes(m.data)) is None]
     sent = [mit.unpack_command(bytes(m.data), dm.ranges) for m in frames]
