@@ -6,6 +6,9 @@ it with one line, ``seiko <command>: <message>``, and exit code 2.
 
 ``kill -USR1 <pid>`` makes any ``seiko`` process write every thread's stack to its stderr and
 carry on: where a process that seems stuck is.
+
+Every ``seiko`` process runs numpy's BLAS on one thread, unless ``OPENBLAS_NUM_THREADS`` in the
+environment says otherwise (``BLAS_THREADS``).
 """
 
 from __future__ import annotations
@@ -14,10 +17,17 @@ import argparse
 import faulthandler
 import importlib
 import logging
+import os
 import signal
 import sys
 
-from seiko.stop_signals import STDERR
+# Set before anything imports numpy. OpenBLAS starts a thread per core and splits a product as
+# small as the QP's 46 x 50 Hessian across them: 3 % more instructions per Talos step (callgrind),
+# and a product that can wait for a core which the simulator or the drivers hold.
+BLAS_THREADS = "1"
+os.environ.setdefault("OPENBLAS_NUM_THREADS", BLAS_THREADS)
+
+from seiko.stop_signals import STDERR  # noqa: E402 - after the BLAS setting, as every import
 
 SUBCOMMANDS = [
     # (name, module, help)

@@ -108,13 +108,15 @@ class BalanceMonitor:
 
 def _tilt_between(a_xyzw: np.ndarray, b_xyzw: np.ndarray) -> float:
     """Angle (deg) between the z axes of two orientations (quaternions xyzw)."""
-    za, zb = _z_axis(a_xyzw), _z_axis(b_xyzw)
-    return math.degrees(math.acos(float(np.clip(za @ zb, -1.0, 1.0))))
+    (ax, ay, az), (bx, by, bz) = _z_axis(a_xyzw), _z_axis(b_xyzw)
+    return math.degrees(math.acos(min(1.0, max(-1.0, ax * bx + ay * by + az * bz))))
 
 
-def _z_axis(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = (float(c) for c in q / np.linalg.norm(q))
-    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+def _z_axis(q: np.ndarray) -> tuple[float, float, float]:
+    # In floats: numpy's per-call cost is most of this at every tick of a 500 Hz loop.
+    x, y, z, w = q.tolist()
+    n2 = x * x + y * y + z * z + w * w
+    return 2 * (x * z + w * y) / n2, 2 * (y * z - w * x) / n2, 1 - 2 * (x * x + y * y) / n2
 
 
 def balance_rows(summary: dict) -> list[tuple[str, str]]:

@@ -213,8 +213,8 @@ class MujocoBackend:
         external = data.cfrc_ext[self._bodies]
         centre = data.subtree_com[model.body_rootid[self._bodies]]
         force = external[:, 3:]
-        torque = external[:, :3] + np.cross(centre - data.site_xpos[self._sites], force)
-        return {name: np.concatenate((force[i], torque[i])) for i, name in enumerate(self._names)}
+        wrenches = np.concatenate((force, external[:, :3] + _cross(centre - data.site_xpos[self._sites], force)), axis=1)
+        return {name: wrenches[i] for i, name in enumerate(self._names)}
 
     # --- internals -----------------------------------------------------------------------------
 
@@ -243,6 +243,13 @@ class MujocoBackend:
             lever = data.site_xpos[effector.site] - data.xipos[effector.body]
             data.xfrc_applied[effector.body, :3] += force
             data.xfrc_applied[effector.body, 3:] += torque + np.cross(lever, force)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a × b`` of two (k, 3) arrays: the expression ``np.cross`` evaluates, without its
+    axis handling (five times its cost for a few rows, at every tick)."""
+    (a0, a1, a2), (b0, b1, b2) = a.T, b.T
+    return np.column_stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
 def standing_backend(
