@@ -4,6 +4,12 @@ Each configuration is reset, warmed up, then stepped at dt = 2 ms while its free
 follow slow circles (so the QP has real work: moving targets, changing active sets). It
 reports the median and p99 of the step time and the split between the model terms (Pinocchio),
 the QP assembly and the solver.
+
+The configurations take their timed steps in turns (``ROUNDS`` of them, each a tenth of the
+steps), not one after the other: a virtual machine's speed drifts over seconds (the build VM
+has run 1.8× slower for tens of seconds at a time), and timed back to back one configuration
+could get a slow stretch its neighbour did not — "four contacts / two contacts" then read
+0.53× once. In turns, every configuration samples the same stretches.
 """
 
 from __future__ import annotations
@@ -14,7 +20,8 @@ import json
 import math
 import tempfile
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +33,7 @@ from seiko.solvers import DEFAULT_SOLVER, SOLVERS
 from seiko.services.launch.local_stack import LocalStack
 
 DT = 0.002
+ROUNDS = 10
 
 
 @dataclass(frozen=True)
@@ -61,62 +69,84 @@ def circle(k: int) -> np.ndarray:
     return 0.05 * np.array([math.cos(phase) - 1.0, math.sin(phase), 0.5 * math.sin(phase)])
 
 
-def time_steps(config: BenchConfig, solver: str, steps: int, warmup: int, command, update, variables) -> dict:
-    """``command(k)`` then ``update()`` for ``warmup + steps`` steps; statistics of the timed ones."""
-    totals, model, assembly, solve = [], [], [], []
-    failures = 0
-    for k in range(warmup + steps):
-        command(k)
-        start = time.perf_counter()
-        result = update()
-        elapsed = time.perf_counter() - start
-        failures += not result.ok
-        if k >= warmup:
-            totals.append(elapsed)
-            model.append(result.timings.model)
-            assembly.append(result.timings.assembly)
-            solve.append(result.timings.solve)
-    us = 1e6
-    return {
-        "description": config.description,
-        "solver": solver,
-        "steps": steps,
-        "failures": failures,
-        "median_us": float(np.median(totals) * us),
-        "p99_us": float(np.percentile(totals, 99) * us),
-        "model_us": float(np.median(model) * us),
-        "assembly_us": float(np.median(assembly) * us),
-        "solve_us": float(np.median(solve) * us),
-        "variables": int(variables()),
-    }
+@dataclass
+class TimedConfig:
+    """One configuration, set up and warmed up, timed ``steps`` steps at a time.
+
+    ``command(k)`` sets the targets of step ``k``, ``update()`` runs the step (its result has
+    ``ok`` and ``timings``), ``variables()`` is the size of the QP.
+    """
+
+    config: BenchConfig
+    solver: str
+    command: Callable[[int], None]
+    update: Callable[[], object]
+    variables: Callable[[], int]
+    k: int = 0
+    failures: int = 0
+    totals: list[float] = field(default_factory=list)
+    model: list[float] = field(default_factory=list)
+    assembly: list[float] = field(default_factory=list)
+    solve: list[float] = field(default_factory=list)
+
+    def run(self, steps: int, timed: bool = True) -> None:
+        for _ in range(steps):
+            self.command(self.k)
+            self.k += 1
+            start = time.perf_counter()
+            result = self.update()
+            elapsed = time.perf_counter() - start
+            self.failures += not result.ok
+            if timed:
+                self.totals.append(elapsed)
+                self.model.append(result.timings.model)
+                self.assembly.append(result.timings.assembly)
+                self.solve.append(result.timings.solve)
+
+    def result(self) -> dict:
+        """The statistics of the timed steps (µs)."""
+        us = 1e6
+        return {
+            "description": self.config.description,
+            "solver": self.solver,
+            "steps": len(self.totals),
+            "failures": self.failures,
+            "median_us": float(np.median(self.totals) * us),
+            "p99_us": float(np.percentile(self.totals, 99) * us),
+            "model_us": float(np.median(self.model) * us),
+            "assembly_us": float(np.median(self.assembly) * us),
+            "solve_us": float(np.median(self.solve) * us),
+            "variables": int(self.variables()),
+        }
 
 
-def run_config(config: BenchConfig, solver: str, steps: int = 3000, warmup: int = 500) -> dict:
+def set_up(config: BenchConfig, solver: str, warmup: int = 500) -> TimedConfig:
+    """``config`` reset and stepped ``warmup`` steps, untimed."""
     preset = load_preset(config.robot)
     if preset.bimanual is not None:
         qp = BimanualQP(preset, solver=solver)
         qp.fade_in = 0.0
         origin = qp.object_position.copy()
-        return time_steps(
-            config, solver, steps, warmup,
-            lambda k: qp.set_object_target(origin + circle(k)),
-            lambda: qp.update(DT),
+        timed = TimedConfig(
+            config, solver, lambda k: qp.set_object_target(origin + circle(k)), lambda: qp.update(DT),
             lambda: qp.robot.nj + 12,
         )
-    retargeter = Retargeter(_preset_with_contacts(preset, config.enable), solver=solver, fade_in=0.0)
-    if not retargeter.reset():
-        raise RuntimeError(f"{config.name}: {retargeter.fault}")
-    free = [n for n in retargeter.effector_names if not retargeter.seiko.effectors[n].enabled]
-    origins = {n: retargeter.effector_pose(n)[0] for n in free}
+    else:
+        retargeter = Retargeter(_preset_with_contacts(preset, config.enable), solver=solver, fade_in=0.0)
+        if not retargeter.reset():
+            raise RuntimeError(f"{config.name}: {retargeter.fault}")
+        free = [n for n in retargeter.effector_names if not retargeter.seiko.effectors[n].enabled]
+        origins = {n: retargeter.effector_pose(n)[0] for n in free}
 
-    def command(k: int) -> None:
-        for name in free:
-            retargeter.set_pose_target(name, origins[name] + circle(k))
+        def command(k: int) -> None:
+            for name in free:
+                retargeter.set_pose_target(name, origins[name] + circle(k))
 
-    return time_steps(
-        config, solver, steps, warmup, command, lambda: retargeter.update(DT),
-        lambda: retargeter.seiko.solution_x.shape[0],
-    )
+        timed = TimedConfig(
+            config, solver, command, lambda: retargeter.update(DT), lambda: retargeter.seiko.solution_x.shape[0]
+        )
+    timed.run(warmup, timed=False)
+    return timed
 
 
 def configurations(robots: list[str] | None) -> list[BenchConfig]:
@@ -130,8 +160,13 @@ def configurations(robots: list[str] | None) -> list[BenchConfig]:
     return chosen
 
 
-def run(robots: list[str] | None = None, solver: str = "daqp", steps: int = 3000) -> dict[str, dict]:
-    return {config.name: run_config(config, solver, steps=steps) for config in configurations(robots)}
+def run(robots: list[str] | None = None, solver: str = "daqp", steps: int = 3000, rounds: int = ROUNDS) -> dict[str, dict]:
+    """Every configuration's ``steps`` timed steps, in ``rounds`` turns (see the module docstring)."""
+    timed = [set_up(config, solver) for config in configurations(robots)]
+    for turn in range(rounds):
+        for config in timed:
+            config.run(steps * (turn + 1) // rounds - steps * turn // rounds)
+    return {config.config.name: config.result() for config in timed}
 
 
 def format_table(results: dict[str, dict]) -> str:

@@ -35,3 +35,24 @@ def test_every_robot_bench_offers_runs():
     results = run(["go2"], steps=20)
     assert list(results) == ["go2_preset"]
     assert results["go2_preset"]["failures"] == 0 and results["go2_preset"]["median_us"] > 0
+
+
+def test_configurations_take_their_timed_steps_in_turns(monkeypatch):
+    """Turns, so that a slow stretch of the machine is shared by every configuration: with 3 turns
+    of 20 steps the two Talos configurations alternate 6-7 steps at a time, 20 each in all."""
+    from seiko.services.tools import bench
+
+    order = []
+    run_steps = bench.TimedConfig.run
+
+    def recording(self, steps, timed=True):
+        if timed:
+            order.append((self.config.name, steps))
+        run_steps(self, steps, timed)
+
+    monkeypatch.setattr(bench.TimedConfig, "run", recording)
+    results = bench.run(["talos"], steps=20, rounds=3)
+    two, four = "talos_feet_hands_tracked", "talos_feet_hands_points"
+    assert order == [(two, 6), (four, 6), (two, 7), (four, 7), (two, 7), (four, 7)]
+    assert results[two]["steps"] == results[four]["steps"] == 20
+    assert results[two]["failures"] == results[four]["failures"] == 0
