@@ -69,22 +69,36 @@ class Writer:
 
 
 class Reader:
+    """Reads a payload front to back. ``data`` is kept as ``bytes``: indexing gives a byte as an
+    int and numpy and ``struct`` read straight out of it at an offset, so that no read makes a
+    slice (a reference decodes 21 arrays and 27 lengths: the slices were half its cost)."""
+
     def __init__(self, data: bytes) -> None:
-        self.data = memoryview(data)
+        self.data = data if type(data) is bytes else bytes(data)
+        self.size = len(self.data)
         self.offset = 0
 
-    def take(self, size: int) -> memoryview:
-        end = self.offset + size
-        if size < 0 or end > len(self.data):
-            raise ProtocolError(f"truncated payload: needed {size} bytes at offset {self.offset}, have {len(self.data) - self.offset}")
-        chunk = self.data[self.offset : end]
+    def skip(self, size: int) -> int:
+        """Move past ``size`` bytes; returns where they start."""
+        start = self.offset
+        end = start + size
+        if size < 0 or end > self.size:
+            raise ProtocolError(f"truncated payload: needed {size} bytes at offset {start}, have {self.size - start}")
         self.offset = end
-        return chunk
+        return start
+
+    def take(self, size: int) -> bytes:
+        start = self.skip(size)
+        return self.data[start : self.offset]
 
     def varint(self) -> int:
+        offset = self.offset
+        if offset < self.size and (byte := self.data[offset]) < 0x80:  # lengths are almost all one byte
+            self.offset = offset + 1
+            return byte
         value, shift = 0, 0
         while True:
-            byte = self.take(1)[0]
+            byte = self.data[self.skip(1)]
             value |= (byte & 0x7F) << shift
             if byte < 0x80:
                 return value
@@ -97,7 +111,7 @@ class Reader:
         if size > limit:
             raise ProtocolError(f"string of {size} bytes exceeds {limit}")
         try:
-            return bytes(self.take(size)).decode()
+            return self.take(size).decode()
         except UnicodeDecodeError:
             raise ProtocolError("string is not UTF-8") from None
 
@@ -106,7 +120,7 @@ class Reader:
         size = self.varint()
         if size > limit:
             raise ProtocolError(f"array of {size} values exceeds {limit}")
-        return np.frombuffer(self.take(8 * size), dtype="<f8")
+        return np.frombuffer(self.data, dtype="<f8", count=size, offset=self.skip(8 * size))
 
     def count(self, limit: int, noun: str = "entries") -> int:
         size = self.varint()
@@ -115,8 +129,8 @@ class Reader:
         return size
 
     def done(self) -> None:
-        if self.offset != len(self.data):
-            raise ProtocolError(f"{len(self.data) - self.offset} unexpected trailing bytes")
+        if self.offset != self.size:
+            raise ProtocolError(f"{self.size - self.offset} unexpected trailing bytes")
 
 
 # --- wire types ---------------------------------------------------------------------------------
@@ -135,6 +149,7 @@ class WireType:
     to_wire: Callable[[Any], Any] | None = None
     from_wire: Callable[[Any], Any] | None = None
     size: int | None = None
+    primitive: str | None = None  # the ``Reader`` method that reads it, given ``self.limit``
 
     def write(self, w: Writer, value: Any) -> None:
         raise NotImplementedError
@@ -152,7 +167,7 @@ class Scalar(WireType):
         w.buffer += self.struct.pack(value if self.to_wire is None else self.to_wire(value))
 
     def read(self, r: Reader) -> Any:
-        (value,) = self.struct.unpack(r.take(self.struct.size))
+        (value,) = self.struct.unpack_from(r.data, r.skip(self.struct.size))
         return value if self.from_wire is None else self.from_wire(value)
 
 
@@ -195,6 +210,7 @@ class Str(WireType):
         self.doc = "str" if limit == MAX_STRING else f"str (≤ {limit})"
 
     write = staticmethod(Writer.string)  # the primitive itself: one call less per field
+    primitive = "string"
 
     def read(self, r: Reader) -> str:
         return r.string(self.limit)
@@ -212,6 +228,7 @@ class F64s(WireType):
         self.doc = f"list<f64> ({size})" if size else f"list<f64> (≤ {limit})" if limit else "list<f64>"
 
     write = staticmethod(Writer.array)  # the primitive itself: one call less per field
+    primitive = "array"
 
     def read(self, r: Reader) -> np.ndarray:
         return r.array(self.limit)
@@ -390,11 +407,16 @@ class _Source:
     def read_fields(self, schema: Schema) -> _Source:
         body = []
         for run in _runs(schema.fields):
-            if run[0].wire.fmt is None:
-                body.append(f"{run[0].name} = {self.name('read_' + run[0].name, run[0].wire.read)}(_r)")
+            wire = run[0].wire
+            if wire.primitive is not None:  # the reader's own method: one call less per field
+                body.append(f"{run[0].name} = _r.{wire.primitive}({wire.limit})")
+                continue
+            if wire.fmt is None:
+                body.append(f"{run[0].name} = {self.name('read_' + run[0].name, wire.read)}(_r)")
                 continue
             packer = struct.Struct("<" + "".join(f.wire.fmt for f in run))
-            body.append(f"{''.join(f.name + ', ' for f in run)}= {self.name('unpack', packer.unpack)}(_r.take({packer.size}))")
+            unpack = self.name("unpack", packer.unpack_from)
+            body.append(f"{''.join(f.name + ', ' for f in run)}= {unpack}(_r.data, _r.skip({packer.size}))")
             body += [f"{f.name} = {self.name('from_wire', f.wire.from_wire)}({f.name})" for f in run if f.wire.from_wire]
         if not (schema.label and any(isinstance(f.wire, Code) for f in schema.fields)):
             for text in body:
