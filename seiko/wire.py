@@ -141,7 +141,9 @@ class WireType:
 
     Fixed-size scalars have a ``struct`` code ``fmt`` (a run of consecutive fixed-size fields is
     packed and unpacked as one struct) and the conversions they need either way (None: none).
-    ``size``: the exact number of values validation requires (``F64s``), if any.
+    ``size``: the exact number of values validation requires (``F64s``), if any. A type read by
+    one of the ``Reader``'s own methods names it, ``primitive``, and gives its ``limit``: the
+    generated decoders call that method directly, and so does ``read``.
     """
 
     doc: str
@@ -149,13 +151,16 @@ class WireType:
     to_wire: Callable[[Any], Any] | None = None
     from_wire: Callable[[Any], Any] | None = None
     size: int | None = None
-    primitive: str | None = None  # the ``Reader`` method that reads it, given ``self.limit``
+    primitive: str | None = None
+    limit: int | None = None
 
     def write(self, w: Writer, value: Any) -> None:
         raise NotImplementedError
 
     def read(self, r: Reader) -> Any:
-        raise NotImplementedError
+        if self.primitive is None:
+            raise NotImplementedError
+        return getattr(r, self.primitive)(self.limit)
 
 
 class Scalar(WireType):
@@ -212,9 +217,6 @@ class Str(WireType):
     write = staticmethod(Writer.string)  # the primitive itself: one call less per field
     primitive = "string"
 
-    def read(self, r: Reader) -> str:
-        return r.string(self.limit)
-
 
 class F64s(WireType):
     """``list<f64>``: a count, then the raw doubles; decoded as a read-only view of the payload.
@@ -229,9 +231,6 @@ class F64s(WireType):
 
     write = staticmethod(Writer.array)  # the primitive itself: one call less per field
     primitive = "array"
-
-    def read(self, r: Reader) -> np.ndarray:
-        return r.array(self.limit)
 
 
 class Tuple(WireType):
