@@ -8,7 +8,8 @@ BIN     = $(VENV)/bin
 
 venv: $(VENV)/.installed
 
-$(VENV)/.installed: pyproject.toml
+# setup.py and the C++ source too: the install compiles seiko._linearization into the checkout.
+$(VENV)/.installed: pyproject.toml setup.py seiko/_linearization.cpp
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
@@ -30,4 +31,4 @@ bench: venv
 	$(BIN)/seiko bench
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build *.egg-info seiko/_linearization.*.so

@@ -15,10 +15,10 @@ applies on hand ``i``, local to its grasp frame ``[f; τ]`` (normal +z: the sque
 
 from __future__ import annotations
 
-
 import numpy as np
 import pinocchio as pin
 
+from seiko.equilibrium import ExternalForces, static_residual
 from seiko.filters import FilterPoseCommand, PoseFilterParams
 from seiko.limits import (
     ContactStability,
@@ -121,8 +121,9 @@ class BimanualQP(SeikoQP):
         self.time = 0.0
         self.fade_ratio = 0.0
         ok = self._static_grasp()
-        self._fext.set_contacts(self.data, self.hands)
-        self.tau = pin.computeStaticTorque(self.model, self.data, self.q, self._fext.fext).copy()
+        fext = ExternalForces(self.model)
+        fext.set_contacts(self.data, self.hands)
+        self.tau = static_residual(self.model, self.data, self.q, fext)
         self.fault = None if ok else "no static grasp holds the object"
         return ok
 

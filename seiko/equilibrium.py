@@ -15,6 +15,10 @@ its joint rows are the joint torques.
 is *subtracted* (checked by finite differences: the other sign is off by ~165 on Talos). A
 world-fixed torque adds ``J^L_angᵀ [τ_L]× J^L_ang`` the same way.
 Derivatives are taken in the tangent space: ``∂/∂q`` means w.r.t. ``δ`` in ``q ⊕ δ``.
+
+Each step computes the derivative in the compiled kernel of ``seiko.linearization``; this module
+keeps the wrenches as Pinocchio takes them (``ExternalForces``) and the residual alone, for the
+feasibility check and as the reference the derivative is tested against.
 """
 
 from __future__ import annotations
@@ -99,28 +103,3 @@ def static_residual(
 ) -> np.ndarray:
     """``r(q, λ) = G(q) − Σ Jᵀ λ`` (nv) for the wrenches loaded in ``fext``."""
     return pin.computeStaticTorque(model, data, q, fext.fext).copy()
-
-
-def static_residual_derivative(
-    model: pin.Model,
-    data: pin.Data,
-    q: np.ndarray,
-    fext: ExternalForces,
-    points: list[tuple[np.ndarray, np.ndarray]],
-    world_wrenches: list[tuple[np.ndarray, np.ndarray]] = (),
-) -> np.ndarray:
-    """``D = ∂r/∂q`` (nv x nv) at fixed state wrenches.
-
-    Args:
-        points: for each enabled point contact, ``(J^W, f_W)``: its LOCAL_WORLD_ALIGNED frame
-            Jacobian (6 x nv, rows [linear; angular]) and its world force.
-        world_wrenches: world-fixed wrenches ``(J^W, [f_W; τ_W])`` (the external base wrench).
-    """
-    derivative = pin.computeStaticTorqueDerivatives(model, data, q, fext.fext).copy()
-    for jacobian, force in points:
-        # -d(J^W_linᵀ f_W)/dq = [local-fixed part, in D0] − J^W_linᵀ [f_W]× J^W_ang
-        derivative -= jacobian[:3].T @ (skew(force) @ jacobian[3:])
-    for jacobian, wrench in world_wrenches:
-        angular = jacobian[3:]
-        derivative -= (jacobian[:3].T @ skew(wrench[:3]) + angular.T @ skew(wrench[3:])) @ angular
-    return derivative

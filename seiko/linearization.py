@@ -10,19 +10,21 @@ Linearized static equilibrium (``seiko.equilibrium``), with q⁺ = q ⊕ dt·v a
 
 whose base rows (the first ``nb``) must vanish and whose joint rows are the predicted torques
 ``τ⁺ = r0_j + dt·E_j x``. ``Linearization`` holds these terms and the kinematics every task and
-limit of the step reads (``seiko.tasks``, ``seiko.limits``): they are computed once per step.
-Jacobians are LOCAL_WORLD_ALIGNED, rows ``[linear; angular]``.
+limit of the step reads (``seiko.tasks``, ``seiko.limits``): a ``Linearizer`` computes them once
+per step, in one call of the compiled kernel ``seiko._linearization``. Jacobians are
+LOCAL_WORLD_ALIGNED, rows ``[linear; angular]``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+# After pinocchio: the kernel links the libraries its import loaded (see setup.py).
+from seiko._linearization import Kernel
 from seiko.contact import EffectorState
-from seiko.equilibrium import ExternalForces, static_residual_derivative
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -66,7 +68,7 @@ class Linearization:
     - ``r0`` (nv), ``E`` (nv × n): the equilibrium residual and its linearization;
     - ``momentum_map`` (6 × nv): the centroidal momentum matrix, rows [linear; angular];
     - ``com`` (3) and ``com_jacobian`` (3 × nv) = linear rows of the momentum map / mass;
-    - ``pose(effector)``: an effector frame's world position and rotation.
+    - ``poses[frame_id]``: every effector frame's world position and rotation (read-only).
     """
 
     dt: float
@@ -79,9 +81,7 @@ class Linearization:
     momentum_map: np.ndarray | None
     com: np.ndarray
     com_jacobian: np.ndarray | None
-    # Reading a placement out of ``data`` converts it anew each time (~1 µs per part): the
-    # tasks and limits of a step share one copy per effector.
-    _poses: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+    poses: dict[int, tuple[np.ndarray, np.ndarray]]
 
     @property
     def r0_joint(self) -> np.ndarray:
@@ -93,59 +93,55 @@ class Linearization:
 
     def pose(self, effector: EffectorState) -> tuple[np.ndarray, np.ndarray]:
         """World position and rotation of ``effector``'s frame at this state (read-only arrays)."""
-        pose = self._poses.get(effector.frame_id)
-        if pose is None:
-            placement = self.data.oMf[effector.frame_id]
-            position, rotation = placement.translation.copy(), placement.rotation.copy()
-            position.flags.writeable = rotation.flags.writeable = False
-            pose = self._poses[effector.frame_id] = (position, rotation)
-        return pose
+        return self.poses[effector.frame_id]
 
 
-def linearize(
-    model: pin.Model,
-    data: pin.Data,
-    q: np.ndarray,
-    dt: float,
-    variables: Variables,
-    effectors: dict[str, EffectorState],
-    fext: ExternalForces,
-    mass: float,
-    base_wrench: np.ndarray | None = None,
-    momentum: bool = True,
-) -> Linearization:
-    """Kinematics, Jacobians, the equilibrium terms and (``momentum``) the centroidal map at ``q``."""
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    jacobians = {name: pin.getFrameJacobian(model, data, e.frame_id, LWA) for name, e in effectors.items()}
-    contacts = variables.contacts
-    fext.set_contacts(data, list(contacts))
-    world_wrenches = []
-    if variables.nb and base_wrench is not None and base_wrench.any():
-        fext.add_world_at_joint(1, data.oMi[1].rotation, base_wrench)
-        world_wrenches.append((pin.getJointJacobian(model, data, 1, LWA), base_wrench))
-    points = [(jacobians[c.name], c.contact_rotation @ c.wrench) for c in contacts if not c.is_plane]
-    derivative = static_residual_derivative(model, data, q, fext, points, world_wrenches)
-    # The derivative's pass leaves the residual itself in data.tau: no second pass for r0.
-    r0 = data.tau.copy()
-    nv = variables.nv
-    E = np.empty((nv, variables.n))
-    E[:, :nv] = derivative
-    momentum_map = com = com_jacobian = None
-    if momentum:
-        momentum_map = pin.computeCentroidalMap(model, data, q)
-        com = data.com[0].copy()
-        com_jacobian = momentum_map[:3] / mass
-    else:
-        com = np.zeros(3)
-    lin = Linearization(dt, q, data, variables, jacobians, r0, E, momentum_map, com, com_jacobian)
-    for contact, columns in zip(contacts, variables.slices):
-        J = jacobians[contact.name]
-        if contact.is_plane:
-            R = lin.pose(contact)[1]
-            np.matmul(J[:3].T, R, out=E[:, columns.start : columns.start + 3])
-            np.matmul(J[3:].T, R, out=E[:, columns.start + 3 : columns.stop])
-        else:
-            np.matmul(J[:3].T, contact.contact_rotation, out=E[:, columns])
-        np.negative(E[:, columns], out=E[:, columns])
-    return lin
+class Linearizer:
+    """Computes the ``Linearization`` of one contact set (one ``Variables``) at any state.
+
+    The work is one call of the compiled kernel ``seiko._linearization`` (its source states the
+    same equations): kinematics, every effector's Jacobian and placement, the residual and its
+    derivative at the contacts' state wrenches (plane wrenches fixed in their frame, point forces
+    and the base wrench fixed in the world: §15), ``E`` and the centroidal map.
+    """
+
+    def __init__(
+        self, model: pin.Model, effectors: dict[str, EffectorState], variables: Variables, mass: float,
+        momentum: bool = True,
+    ) -> None:
+        """``effectors``: every effector of the robot (their Jacobians and poses are computed);
+        ``momentum``: the centroidal map and CoM too (a floating base)."""
+        self.variables = variables
+        self.mass = mass
+        self.momentum = momentum
+        self._names = list(effectors)
+        self._frame_ids = [e.frame_id for e in effectors.values()]
+        self._kernel = Kernel(model, self._frame_ids)
+        for contact, columns in zip(variables.contacts, variables.slices):
+            self._kernel.add_contact(self._names.index(contact.name), contact.is_plane, columns.start, contact.contact_rotation)
+
+    def __call__(self, data: pin.Data, q: np.ndarray, dt: float, base_wrench: np.ndarray | None = None) -> Linearization:
+        """The terms at ``q`` and the contacts' current state wrenches; ``base_wrench`` (world
+        ``[f; τ]``, torque about the base origin) a known external wrench on a floating base."""
+        variables, k = self.variables, len(self._names)
+        nv = variables.nv
+        jacobians, positions, rotations = np.empty((k, 6, nv)), np.empty((k, 3)), np.empty((k, 3, 3))
+        r0, E = np.empty(nv), np.empty((nv, variables.n))
+        momentum_map, com = np.empty((6, nv)), np.zeros(3)
+        contacts = variables.contacts
+        wrenches = np.concatenate([c.wrench for c in contacts]) if contacts else _NONE
+        external = base_wrench if variables.nb and base_wrench is not None else _NONE
+        self._kernel.compute(
+            data, q, wrenches, external, self.momentum, jacobians.reshape(6 * k, nv), positions,
+            rotations.reshape(3 * k, 3), r0, E, momentum_map, com,
+        )
+        positions.flags.writeable = rotations.flags.writeable = False
+        poses = {frame: (p, R) for frame, p, R in zip(self._frame_ids, positions, rotations)}
+        return Linearization(
+            dt, q, data, variables, dict(zip(self._names, jacobians)), r0, E,
+            momentum_map if self.momentum else None, com,
+            momentum_map[:3] / self.mass if self.momentum else None, poses,
+        )
+
+
+_NONE = np.zeros(0)

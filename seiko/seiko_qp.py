@@ -29,7 +29,6 @@ import numpy as np
 import pinocchio as pin
 
 from seiko.contact import EffectorState
-from seiko.equilibrium import ExternalForces
 from seiko.limits import (
     BaseEquilibrium,
     ContactHold,
@@ -40,7 +39,7 @@ from seiko.limits import (
     SupportPolygonLimit,
     WrenchRateLimit,
 )
-from seiko.linearization import Linearization, Variables, linearize
+from seiko.linearization import Linearization, Linearizer, Variables
 from seiko.preset import EffectorSpec, SupportSpec, Weights
 from seiko.qp_layout import QPLayout
 from seiko.qp_problem import QPProblem, QPSolution, QPStatus
@@ -161,8 +160,8 @@ class SeikoQP:
         self.com = np.zeros(3)
         self.user_tasks: list[Task] = []
 
-        self._fext = ExternalForces(self.model)
         self._layout: QPLayout | None = None
+        self._linearizer: Linearizer | None = None
         self._layout_dt = 0.0
         self._support = _Support([], None)
         self._prepared: _Prepared | None = None
@@ -307,6 +306,7 @@ class SeikoQP:
             self._layout = self.compose()
             self._layout_dt = dt
             self._prepared = None
+            self._linearizer = Linearizer(self.model, self.effectors, self._layout.variables, self.mass, momentum=bool(self.nb))
             contacts = self._layout.variables.contacts
             self._step_limit = np.concatenate([np.full(self.nb, np.inf), self.v_max, *(c.rate_limits() for c in contacts)])
         return self._layout
@@ -324,10 +324,7 @@ class SeikoQP:
         """
         t0 = time.perf_counter()
         layout = self._structure(dt)
-        lin = linearize(
-            self.model, self.data, self.q, dt, layout.variables, self.effectors, self._fext, self.mass,
-            self.base_wrench if self.nb else None, momentum=bool(self.nb),
-        )
+        lin = self._linearizer(self.data, self.q, dt, self.base_wrench if self.nb else None)
         self.com = lin.com
         t1 = time.perf_counter()
         layout.prepare(lin)

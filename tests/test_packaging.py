@@ -4,7 +4,8 @@ inside it), so it installs beside the distributions named ``services`` or ``adap
 The package list in ``pyproject.toml`` is checked against the folders (setuptools' ``find``
 cannot map ``services/`` to ``seiko.services``, so the packages are listed by hand). The
 integration test builds the wheel, installs it into a fresh virtual environment next to the
-``adapters`` distribution from the package index, and runs ``seiko --help`` there.
+``adapters`` distribution from the package index, and runs ``seiko --help`` there (the wheel
+compiles the extension ``seiko._linearization``, which must import from the installed package).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ def test_every_folder_of_the_three_parts_is_a_listed_package():
 # Run in the fresh environment: where everything comes from.
 PROBE = r"""
 import hashlib, base64, importlib.metadata as metadata, importlib.util, json, sys, traceback
-import seiko, seiko.adapters.can.zenoh_bus, seiko.services.cli
+import seiko, seiko.adapters.can.zenoh_bus, seiko.services.cli, seiko.linearization, seiko._linearization
 
 def changed_files(dist):
     # The files of `dist` whose content differs from its RECORD (what another wheel overwrote).
@@ -66,6 +67,7 @@ print(json.dumps({
     "seiko": seiko.__file__,
     "seiko.services": seiko.services.cli.__file__,
     "seiko.adapters": seiko.adapters.can.zenoh_bus.__file__,
+    "seiko._linearization": seiko._linearization.__file__,
     "adapters": importlib.util.find_spec("adapters").origin,
     "adapters_record": str(theirs.locate_file("adapters/__init__.py")),
     "adapters_version": theirs.version,
@@ -86,10 +88,11 @@ def run(*args: str | Path, cwd: Path, env: dict[str, str] | None = None) -> subp
 def build_wheel(tmp_path: Path) -> Path:
     """Our wheel, built from a copy of the sources (an in-tree build would reuse a stale ``build/``)."""
     source = tmp_path / "source"
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    # Not the extension an editable install compiled into the checkout: the wheel compiles its own.
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.so")
     for folder in set(setuptools_config()["package-dir"].values()):
         shutil.copytree(REPO / folder, source / folder, ignore=ignore)
-    for name in ("pyproject.toml", "README.md"):
+    for name in ("pyproject.toml", "setup.py", "README.md"):
         shutil.copy(REPO / name, source / name)
     wheels = tmp_path / "wheels"
     built = run(sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--wheel-dir", wheels, source,
@@ -141,7 +144,7 @@ def test_the_wheel_installs_beside_the_adapters_distribution_and_runs(tmp_path: 
     probe = run(python, "-c", PROBE, cwd=tmp_path, env=env)
     assert probe.returncode == 0, probe.stderr
     found = json.loads(probe.stdout)
-    for name in ("seiko", "seiko.services", "seiko.adapters"):
+    for name in ("seiko", "seiko.services", "seiko.adapters", "seiko._linearization"):
         assert Path(found[name]).is_relative_to(site_packages / "seiko"), (name, found[name])
     name, version = wheel.name.split("-")[:2]
     assert found["our_top_level"] == ["seiko", f"{name}-{version}.dist-info"]

@@ -1,4 +1,5 @@
-"""The derivative identities of seiko_algorithm.md §15, against central finite differences."""
+"""The derivative identities of seiko_algorithm.md §15, against central finite differences: the
+derivative ``D`` each step uses is the first nv columns of ``E`` from ``seiko.linearization``."""
 
 from __future__ import annotations
 
@@ -7,7 +8,8 @@ import pinocchio as pin
 import pytest
 
 from seiko.contact import EffectorState
-from seiko.equilibrium import ExternalForces, skew, static_residual, static_residual_derivative
+from seiko.equilibrium import ExternalForces, skew, static_residual
+from seiko.linearization import Linearizer, Variables
 from seiko.robot import Robot
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -41,6 +43,17 @@ def effector(talos_preset, talos_robot: Robot, name: str, wrench: np.ndarray) ->
     state.enabled = True
     state.wrench = np.asarray(wrench, dtype=float)
     return state
+
+
+def derivative(robot: Robot, q: np.ndarray, contacts, base_wrench: np.ndarray | None = None) -> np.ndarray:
+    """``D = ∂r/∂q`` as a SEIKO step computes it, at the contacts' state wrenches."""
+    linearizer = Linearizer(robot.model, {c.name: c for c in contacts}, Variables.of(robot.nv, 6, contacts), robot.mass)
+    return linearizer(robot.model.createData(), q, 0.002, base_wrench).E[:, : robot.nv]
+
+
+def local_fixed_derivative(robot: Robot, q: np.ndarray, fext: ExternalForces) -> np.ndarray:
+    """Pinocchio's derivative alone, every wrench in ``fext`` held fixed in its local frame."""
+    return pin.computeStaticTorqueDerivatives(robot.model, robot.model.createData(), q, fext.fext).copy()
 
 
 def residual_function(robot: Robot, contacts, world_forces: dict[str, np.ndarray]):
@@ -85,15 +98,11 @@ def test_static_torque_is_gravity_minus_jacobian_transpose_wrench(talos_preset, 
 
 
 def test_plane_wrench_derivative_matches_finite_differences(talos_preset, talos_robot, posture):
-    model, data = talos_robot.model, talos_robot.model.createData()
     feet = [
         effector(talos_preset, talos_robot, "left_foot", [12.0, -4.0, 430.0, 5.0, -3.0, 0.5]),
         effector(talos_preset, talos_robot, "right_foot", [-8.0, 6.0, 410.0, -2.0, 4.0, -0.7]),
     ]
-    pin.framesForwardKinematics(model, data, posture)
-    fext = ExternalForces(model)
-    fext.set_contacts(data, feet)
-    analytic = static_residual_derivative(model, data, posture, fext, points=[])
+    analytic = derivative(talos_robot, posture, feet)
     numeric = finite_difference(talos_robot, posture, residual_function(talos_robot, feet, {}))
     scale = np.max(np.abs(analytic))
     assert scale > 100.0  # a meaningful Hessian–wrench product, not a zero matrix
@@ -112,13 +121,14 @@ def test_point_force_derivative_subtracts_the_world_fixed_correction(talos_prese
     fext = ExternalForces(model)
     fext.set_contacts(data, [foot, hand])
     J_hand = pin.getFrameJacobian(model, data, hand.frame_id, LWA)
-    analytic = static_residual_derivative(model, data, posture, fext, points=[(J_hand, world_force)])
+    analytic = derivative(talos_robot, posture, [foot, hand])
     numeric = finite_difference(
         talos_robot, posture, residual_function(talos_robot, [foot, hand], {"left_hand": world_force})
     )
     scale = np.max(np.abs(analytic))
     assert np.max(np.abs(analytic - numeric)) < 1e-6 * scale
     correction = J_hand[:3].T @ skew(world_force) @ J_hand[3:]
+    assert np.allclose(analytic, local_fixed_derivative(talos_robot, posture, fext) - correction, atol=1e-9)
     wrong_sign = analytic + 2 * correction
     assert np.max(np.abs(wrong_sign - numeric)) > 1.0
 
@@ -178,14 +188,12 @@ def test_a_world_fixed_base_wrench_adds_its_rotation_terms(talos_robot: Robot, p
         return static_residual(model, data, q, fext)
 
     fext = ExternalForces(model)
-    pin.computeJointJacobians(model, data, posture)
+    pin.forwardKinematics(model, data, posture)
     fext.add_world_at_joint(1, data.oMi[1].rotation, wrench)
-    jacobian = pin.getJointJacobian(model, data, 1, LWA).copy()
     expected = finite_difference(talos_robot, posture, residual)
-    analytic = static_residual_derivative(model, data, posture, fext, [], [(jacobian, wrench)])
+    analytic = derivative(talos_robot, posture, [], wrench)
     assert np.abs(analytic - expected).max() < 1e-5
-    local_fixed = static_residual_derivative(model, data, posture, fext, [])
-    assert np.abs(local_fixed - expected).max() > 1.0
+    assert np.abs(local_fixed_derivative(talos_robot, posture, fext) - expected).max() > 1.0
 
 
 def test_external_forces_add_up_on_a_joint_and_clear_to_zero(talos_robot: Robot):

@@ -1,14 +1,18 @@
-"""``linearize``: the residual it reads back from the derivative pass is the static residual."""
+"""``Linearizer``: the residual it reads back from the derivative pass is the static residual, the
+wrench columns and poses are the frames', and bad arguments raise instead of corrupting memory."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from seiko.contact import EffectorState
 from seiko.equilibrium import ExternalForces, static_residual
-from seiko.linearization import Variables, linearize
+from seiko.linearization import Linearizer, Variables
 from seiko.robot import Robot
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def contact(talos_preset, talos_robot: Robot, name: str, wrench: list[float]) -> EffectorState:
@@ -41,11 +45,8 @@ def test_the_residual_is_the_static_torque_of_every_wrench_on_the_robot(talos_pr
     q, contacts = loaded_state(talos_preset, talos_robot)
     base_wrench = np.array([10.0, -20.0, -80.0, 4.0, -5.0, 6.0])
     variables = Variables.of(talos_robot.nv, 6, contacts)
-    data = model.createData()
-    lin = linearize(
-        model, data, q, 0.002, variables, {c.name: c for c in contacts}, ExternalForces(model),
-        talos_robot.mass, base_wrench,
-    )
+    linearizer = Linearizer(model, {c.name: c for c in contacts}, variables, talos_robot.mass)
+    lin = linearizer(model.createData(), q, 0.002, base_wrench)
 
     reference = model.createData()
     pin.framesForwardKinematics(model, reference, q)
@@ -63,10 +64,7 @@ def test_the_wrench_columns_map_each_contact_wrench_and_the_poses_are_the_frames
     model = talos_robot.model
     q, contacts = loaded_state(talos_preset, talos_robot)
     variables = Variables.of(talos_robot.nv, 6, contacts)
-    lin = linearize(
-        model, model.createData(), q, 0.002, variables, {c.name: c for c in contacts}, ExternalForces(model),
-        talos_robot.mass,
-    )
+    lin = Linearizer(model, {c.name: c for c in contacts}, variables, talos_robot.mass)(model.createData(), q, 0.002)
     reference = model.createData()
     pin.computeJointJacobians(model, reference, q)
     pin.updateFramePlacements(model, reference)
@@ -81,3 +79,35 @@ def test_the_wrench_columns_map_each_contact_wrench_and_the_poses_are_the_frames
         else:
             world = pin.getFrameJacobian(model, reference, contact.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
             assert np.allclose(lin.E[:, columns], -world[:3].T @ contact.contact_rotation, atol=1e-12)
+        assert np.allclose(lin.jacobians[contact.name], pin.getFrameJacobian(model, reference, contact.frame_id, LWA))
+
+
+def test_the_centroidal_terms_are_pinocchios(talos_preset, talos_robot: Robot):
+    model = talos_robot.model
+    q, contacts = loaded_state(talos_preset, talos_robot)
+    lin = Linearizer(model, {c.name: c for c in contacts}, Variables.of(talos_robot.nv, 6, contacts), talos_robot.mass)(
+        model.createData(), q, 0.002
+    )
+    reference = model.createData()
+    Ag = pin.computeCentroidalMap(model, reference, q)
+    assert np.allclose(lin.momentum_map, Ag) and np.allclose(lin.com, reference.com[0])
+    assert np.allclose(lin.com_jacobian, pin.jacobianCenterOfMass(model, reference, q), atol=1e-9)
+    fixed = Linearizer(model, {c.name: c for c in contacts}, Variables.of(talos_robot.nv, 6, contacts), talos_robot.mass,
+                       momentum=False)(model.createData(), q, 0.002)
+    assert fixed.momentum_map is None and fixed.com_jacobian is None
+
+
+def test_wrong_sizes_raise_value_errors(talos_preset, talos_robot: Robot):
+    """The compiled kernel checks every size before it writes: a wrong q, contact wrench or base
+    wrench is a ValueError, not a read past an array."""
+    model = talos_robot.model
+    q, contacts = loaded_state(talos_preset, talos_robot)
+    linearizer = Linearizer(model, {c.name: c for c in contacts}, Variables.of(talos_robot.nv, 6, contacts), talos_robot.mass)
+    with pytest.raises(ValueError, match="q has"):
+        linearizer(model.createData(), q[:-1], 0.002)
+    contacts[0].wrench = np.zeros(3)
+    with pytest.raises(ValueError, match="wrenches"):
+        linearizer(model.createData(), q, 0.002)
+    with pytest.raises(ValueError, match="base wrench"):
+        contacts[0].wrench = np.zeros(6)
+        linearizer(model.createData(), q, 0.002, np.zeros(4))
