@@ -183,8 +183,10 @@ def test_the_terminal_ui_moves_the_robot_shows_its_help_and_recovers_from_a_stop
         mark = len(terminal.output)
         assert stack.wait_until(lambda: observer.latest_status().lease_holder == "kb", 60.0), terminal.text()[-2000:]
         # (curses rewrites only what changed on the screen: look for words, not whole lines)
-        assert stack.wait_until(lambda: "again, after:" in terminal.text(mark), 10.0)
-        assert "lost (" in terminal.text(mark), terminal.text(mark)[-2000:]
+        # The cause stays on the lease line once it is held again. The "lease lost (...)" line itself
+        # may never be drawn: the lease can come back within one redraw (CI run 350, the robot
+        # answering at once), and its wording is tested in test_lease_keeper.py.
+        assert stack.wait_until(lambda: "again, after:" in terminal.text(mark), 10.0), terminal.text(mark)[-2000:]
         high = observer.latest_status().effector("left_hand").position[2]
         terminal.send("rrr")  # +3 cm (the hand gets within a few mm: the posture task pulls too)
         assert stack.wait_until(lambda: observer.latest_status().effector("left_hand").position[2] - high > 0.02, 30.0)
