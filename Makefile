@@ -8,8 +8,8 @@ BIN     = $(VENV)/bin
 
 venv: $(VENV)/.installed
 
-# setup.py and the C++ source too: the install compiles seiko._linearization into the checkout.
-$(VENV)/.installed: pyproject.toml setup.py seiko/_linearization.cpp
+# setup.py and the C++ sources too: the install compiles them into the checkout.
+$(VENV)/.installed: pyproject.toml setup.py $(wildcard seiko/*.cpp)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
@@ -31,4 +31,4 @@ bench: venv
 	$(BIN)/seiko bench
 
 clean:
-	rm -rf $(VENV) build *.egg-info seiko/_linearization.*.so
+	rm -rf $(VENV) build *.egg-info seiko/_*.so

@@ -1,10 +1,11 @@
-"""The compiled part of seiko: ``seiko._linearization`` (C++ on Pinocchio's C++ API).
+"""The compiled parts of seiko, C++ on Pinocchio's C++ API: ``seiko._linearization`` (the model
+terms of each SEIKO step) and ``seiko._feasibility`` (the numbers of the feasibility check).
 
-Everything else is declared in pyproject.toml. The extension compiles against the headers and
+Everything else is declared in pyproject.toml. Each extension compiles against the headers and
 libraries that the ``pin`` wheel ships under ``cmeel.prefix`` (Pinocchio, Boost.Python, eigenpy)
-and the Eigen headers of ``cmeel-eigen``, both build requirements; it links the very libraries
-the runtime's ``pin`` loads (the version is pinned to the same one), which ``seiko.linearization``
-imports first.
+and the Eigen headers of ``cmeel-eigen``, both build requirements; each links the very libraries
+the runtime's ``pin`` loads (the version is pinned to the same one), which the modules that use
+them import first.
 """
 
 from __future__ import annotations
@@ -29,26 +30,31 @@ def cmeel_prefix(provides: str) -> Path:
 
 prefix, eigen = cmeel_prefix("pinocchio"), cmeel_prefix("eigen3")
 python = f"python{sys.version_info.major}{sys.version_info.minor}"
-linearization = Extension(
-    "seiko._linearization",
-    sources=["seiko/_linearization.cpp"],
-    include_dirs=[
-        str(prefix / "include"), str(eigen / "include" / "eigen3"),
-        sysconfig.get_paths()["include"], numpy.get_include(),
-    ],
-    library_dirs=[str(prefix / "lib")],
-    libraries=["pinocchio_default", f"boost_{python}", "eigenpy"],
-    # The definitions pinocchio's CMake config gives its users: the same layouts as the wheel's build.
-    define_macros=[
-        ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None), ("PINOCCHIO_WITH_COLLISION", None),
-        ("BOOST_MPL_LIMIT_LIST_SIZE", "30"), ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
-        ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None), ("NDEBUG", None),
-    ],
-    extra_compile_args=["-std=c++17", "-O3", "-g0"],
-    # Where the libraries are beside an installed wheel (site-packages/seiko/ -> cmeel.prefix/lib);
-    # an editable checkout finds them already loaded by `import pinocchio`.
-    runtime_library_dirs=["$ORIGIN/../cmeel.prefix/lib"],
-    language="c++",
-)
 
-setup(ext_modules=[linearization])
+
+def kernel(name: str) -> Extension:
+    """``seiko.<name>`` from ``seiko/<name>.cpp``, compiled against the pin wheel's Pinocchio."""
+    return Extension(
+        f"seiko.{name}",
+        sources=[f"seiko/{name}.cpp"],
+        include_dirs=[
+            str(prefix / "include"), str(eigen / "include" / "eigen3"),
+            sysconfig.get_paths()["include"], numpy.get_include(),
+        ],
+        library_dirs=[str(prefix / "lib")],
+        libraries=["pinocchio_default", f"boost_{python}", "eigenpy"],
+        # The definitions pinocchio's CMake config gives its users: the same layouts as the wheel's build.
+        define_macros=[
+            ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None), ("PINOCCHIO_WITH_COLLISION", None),
+            ("BOOST_MPL_LIMIT_LIST_SIZE", "30"), ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+            ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None), ("NDEBUG", None),
+        ],
+        extra_compile_args=["-std=c++17", "-O3", "-g0"],
+        # Where the libraries are beside an installed wheel (site-packages/seiko/ -> cmeel.prefix/lib);
+        # an editable checkout finds them already loaded by `import pinocchio`.
+        runtime_library_dirs=["$ORIGIN/../cmeel.prefix/lib"],
+        language="c++",
+    )
+
+
+setup(ext_modules=[kernel("_linearization"), kernel("_feasibility")])

@@ -17,19 +17,20 @@ recomputes from the model alone (its own Pinocchio data, no QP internals):
   ``com_margin`` to spare (``seiko.support``).
 
 Wrench conventions: planes ``[f; τ]`` in the contact frame; points, the force in world axes.
-The robot service calls ``check`` before publishing every reference.
+The robot service calls ``check`` before publishing every reference. The numbers come from the
+compiled kernel ``seiko._feasibility`` (the same quantities, in one pass over the model); the
+verdict, the tolerances and the messages are here.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
+import pinocchio  # noqa: F401 - first: the kernel links the libraries its import loads
 
+from seiko._feasibility import CONTACT_FIELDS, SUMMARY_FIELDS, Checker
 from seiko.contact import plane_stability_matrix
-from seiko.equilibrium import ExternalForces
 from seiko.preset import EffectorSpec
 from seiko.robot import Robot
 from seiko.support import SupportPolygon, is_flat, support_points, support_polygon
@@ -113,7 +114,11 @@ class WorstMargins:
 
 
 class FeasibilityChecker:
-    """Checks references of one robot; keeps its own Pinocchio data."""
+    """Checks references of one robot; keeps its own Pinocchio data.
+
+    The numbers come from the compiled kernel ``seiko._feasibility`` (its own mapping of the
+    wrenches onto the joints, nothing of the QP's); the verdict and its words are made here.
+    """
 
     def __init__(self, robot: Robot, tolerances: Tolerances = Tolerances(), com_margin: float = 0.0) -> None:
         """``com_margin``: the preset's ``support.com_margin`` (m) the CoM must keep on flat ground."""
@@ -122,66 +127,71 @@ class FeasibilityChecker:
         self.model = robot.model
         self.data = robot.model.createData()
         self.tolerances = tolerances
-        self._matrices: dict[str, np.ndarray] = {}
-        self._frame_ids: dict[str, int] = {}
-        self._fext = ExternalForces(self.model)
+        limits = robot.limits
+        self._kernel = Checker(
+            self.model, robot.nq_base, robot.nv_base, limits.torque, limits.position_lower, limits.position_upper,
+            tolerances.limit,
+        )
+        self._kinds: dict[str, int] = {}
         self._polygon: tuple[tuple, SupportPolygon] | None = None
+
+    def _kind(self, spec: EffectorSpec) -> int:
+        """The kernel's index of a contact kind, registered on first use."""
+        kind = self._kinds.get(spec.name)
+        if kind is None:
+            mu = spec.coulomb_friction
+            half_x, half_y = spec.cop_half_size if spec.is_plane else (0.0, 0.0)
+            # Rows 5..16 of the plane's stability matrix: the CoP rectangle and the yaw-torque bounds.
+            rows = plane_stability_matrix(mu, half_x, half_y)[5:].copy() if spec.is_plane else _NO_ROWS
+            kind = self._kinds[spec.name] = self._kernel.add_kind(
+                self.robot.frame_id(spec.frame), spec.is_plane, mu, half_x, half_y, rows
+            )
+        return kind
 
     def check(
         self, q: np.ndarray, tau: np.ndarray, contacts: list[ContactSample], base_wrench: np.ndarray | None = None
     ) -> FeasibilityReport:
         """``base_wrench``: the known external wrench on the base (world ``[f; τ]``, torque about
         the base origin) that the reference balances, if any."""
-        robot, model, data, tol = self.robot, self.model, self.data, self.tolerances
+        robot, tol = self.robot, self.tolerances
         violations: list[str] = []
         if q.shape != (robot.nq,) or tau.shape != (robot.nj,) or not (np.isfinite(q).all() and np.isfinite(tau).all()):
             return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed q or tau"])
-        pin.framesForwardKinematics(model, data, q)
-        margins: list[ContactMargins] = []
-        supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]] = []
-        self._fext.clear()
-        for contact in contacts:
-            spec = contact.spec
-            frame = self._frame_ids.get(spec.frame)
-            if frame is None:
-                frame = self._frame_ids[spec.frame] = robot.frame_id(spec.frame)
-            placement = data.oMf[frame]
-            wrench = np.asarray(contact.wrench, dtype=float)
-            if spec.is_plane:
-                self._fext.add_local(frame, wrench)
-                local = wrench
-            else:
-                self._fext.add_local(frame, placement.rotation.T @ wrench)
-                local = contact.rotation.T @ wrench
-            margins.append(self._contact_margins(contact, local, placement, violations))
-            supports.append(self._support_pose(contact, placement))
-        com_margin = self._com_margin(q, supports, violations)
-        if base_wrench is not None and robot.floating_base and np.any(base_wrench):
+        external = _NO_WRENCH
+        if base_wrench is not None and robot.floating_base and base_wrench.any():
             if base_wrench.shape != (6,) or not np.all(np.isfinite(base_wrench)):
                 return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed base wrench"])
-            self._fext.add_world_at_joint(1, data.oMi[1].rotation, np.asarray(base_wrench, dtype=float))
-        # r = G(q) − Σ Jᵀλ over all nv rows, by one recursive pass (RNEA with v = a = 0).
-        residual = pin.computeStaticTorque(model, data, q, self._fext.fext)
-        nb = robot.nv_base
-        base = float(abs(residual[:nb]).max()) if nb else 0.0
-        consistency = float(abs(residual[nb:] - tau).max()) if robot.nj else 0.0
+            external = np.asarray(base_wrench, dtype=float)
+        kernel = self._kernel
+        numbers = np.empty((len(contacts), CONTACT_FIELDS))
+        summary = np.empty(SUMMARY_FIELDS)
+        kernel.begin(self.data, q)
+        for contact, row in zip(contacts, numbers):
+            try:
+                kernel.contact(
+                    self._kind(contact.spec), np.asarray(contact.wrench, dtype=float), contact.rotation,
+                    _NO_POSITION if contact.target_position is None else np.asarray(contact.target_position, dtype=float),
+                    _NO_ROTATION if contact.target_rotation is None else np.asarray(contact.target_rotation, dtype=float),
+                    row,
+                )
+            except (ValueError, TypeError) as error:  # the kernel checks sizes and finiteness
+                return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], [f"malformed contact {contact.spec.name}: {error}"])
+        kernel.finish(q, tau, external, summary)
+        margins = [self._contact_margins(contact, row, violations) for contact, row in zip(contacts, numbers)]
+        supports = [(c.spec, row[6:9], row[9:].reshape(3, 3)) for c, row in zip(contacts, numbers)]
+        com_margin = self._com_margin(summary[6:], supports, violations)
+        base, consistency, max_ratio, min_margin = (float(summary[i]) for i in (0, 1, 2, 4))
         if base > tol.base_residual:
             violations.append(f"base equilibrium residual {base:.3g} > {tol.base_residual}")
         if consistency > tol.torque_consistency:
             violations.append(f"torques inconsistent with equilibrium by {consistency:.3g} Nm")
-        limits = robot.limits
-        ratios = np.abs(tau) / limits.torque
-        worst = int(ratios.argmax()) if robot.nj else 0
-        max_ratio = float(ratios[worst]) if robot.nj else 0.0
         if max_ratio > 1.0 + tol.limit:
-            violations.append(f"torque {robot.joint_names[worst]} at {max_ratio:.4f} of its limit")
-        joints = q[robot.nq_base :]
-        slack = tol.limit * (limits.position_upper - limits.position_lower)
-        margin = np.minimum(joints - limits.position_lower, limits.position_upper - joints)
-        worst = int((margin + slack).argmin()) if robot.nj else 0
-        min_margin = float(margin[worst]) if robot.nj else 0.0
-        if robot.nj and margin[worst] + slack[worst] < 0.0:
-            violations.append(f"joint {robot.joint_names[worst]} outside its limits by {-min_margin:.3g} rad")
+            violations.append(f"torque {robot.joint_names[int(summary[3])]} at {max_ratio:.4f} of its limit")
+        if robot.nj:
+            worst = int(summary[5])
+            limits = robot.limits
+            if min_margin + tol.limit * (limits.position_upper[worst] - limits.position_lower[worst]) < 0.0:
+                violations.append(f"joint {robot.joint_names[worst]} outside its limits by {-min_margin:.3g} rad")
         return FeasibilityReport(
             feasible=not violations,
             base_residual=base,
@@ -194,12 +204,11 @@ class FeasibilityChecker:
         )
 
     def _com_margin(
-        self, q: np.ndarray, supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]], violations: list[str]
+        self, com: np.ndarray, supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]], violations: list[str]
     ) -> float:
         """The CoM's margin (m) in the support polygon; +inf off flat ground or for a fixed base."""
         if not self.robot.floating_base or not supports or not is_flat([rotation[:, 2] for _, _, rotation in supports]):
             return np.inf
-        com = pin.centerOfMass(self.model, self.data, q, False)
         margin = self._support_polygon(supports).margin(com)
         if margin < self.com_margin - self.tolerances.com_margin:
             violations.append(
@@ -208,47 +217,23 @@ class FeasibilityChecker:
             )
         return margin
 
-    @staticmethod
-    def _support_pose(contact: ContactSample, placement: pin.SE3) -> tuple[EffectorSpec, np.ndarray, np.ndarray]:
-        """Where a contact supports the robot: as made when the sample says where (the drift
-        check bounds the difference), else where its frame is."""
-        spec = contact.spec
-        position = placement.translation if contact.target_position is None else contact.target_position
-        if not spec.is_plane:
-            return spec, position, contact.rotation
-        return spec, position, placement.rotation if contact.target_rotation is None else contact.target_rotation
-
     def _support_polygon(self, supports: list[tuple[EffectorSpec, np.ndarray, np.ndarray]]) -> SupportPolygon:
         """The polygon of ``supports``, rebuilt only when they change (contacts made as they
         stand keep theirs from tick to tick)."""
-        key = tuple((spec.name, np.asarray(p, dtype=float).tobytes(), np.asarray(r, dtype=float).tobytes()) for spec, p, r in supports)
+        key = tuple((spec.name, p.tobytes(), r.tobytes()) for spec, p, r in supports)
         if self._polygon is None or self._polygon[0] != key:
             self._polygon = (key, support_polygon(support_points(supports)))
         return self._polygon[1]
 
-    def _contact_margins(
-        self, contact: ContactSample, local: np.ndarray, placement: pin.SE3, violations: list[str]
-    ) -> ContactMargins:
+    def _contact_margins(self, contact: ContactSample, numbers: np.ndarray, violations: list[str]) -> ContactMargins:
         """Exact contact physics on the wrench: no pulling, Coulomb's cone ``‖f_t‖ <= μ_c f_n``
         (``μ_c`` = safety factor · μ, not the QP's pyramid), the CoP inside its rectangle, the
         yaw torque within the wrench cone of a rectangle of Coulomb corners (the closed form of
-        the pyramid circumscribing the cone: a necessary condition)."""
+        the pyramid circumscribing the cone: a necessary condition); the drift from where the
+        contact was made. ``numbers``: the kernel's fields for this contact (CONTACT_FIELDS)."""
         spec, tol = contact.spec, self.tolerances
-        fn = float(local[2])
+        fn, tangential, cone_violation, cop_ratio, position_drift, orientation_drift = numbers[:6].tolist()
         mu = spec.coulomb_friction
-        tangential = math.hypot(local[0], local[1])
-        excess = [-fn, tangential - mu * fn]
-        cop_ratio = 0.0
-        if spec.is_plane:
-            matrix = self._matrices.get(spec.name)
-            if matrix is None:
-                matrix = self._matrices[spec.name] = plane_stability_matrix(mu, *spec.cop_half_size)
-            # Rows 5..16: the CoP rectangle and the yaw-torque bounds, each ">= 0".
-            excess.append(-float((matrix[5:] @ local).min()))
-            if fn > 1e-9:
-                half_x, half_y = spec.cop_half_size
-                cop_ratio = max(abs(local[4]) / (half_x * fn), abs(local[3]) / (half_y * fn))
-        cone_violation = max(excess)
         f_max = contact.normal_force_max if contact.normal_force_max is not None else spec.normal_force[1]
         if fn < -tol.cone:
             violations.append(f"{spec.name}: pulling on its contact ({fn:.3g} N)")
@@ -262,17 +247,16 @@ class FeasibilityChecker:
         if fn > f_max * (1.0 + tol.limit) + tol.cone:
             violations.append(f"{spec.name}: normal force {fn:.1f} N above {f_max:.1f} N")
         friction_ratio = tangential / (mu * fn) if fn > 1e-9 else (0.0 if tangential < 1e-9 else np.inf)
-        position_drift = orientation_drift = 0.0
-        if contact.target_position is not None:
-            offset = placement.translation - contact.target_position
-            position_drift = math.sqrt(offset @ offset)
-        if contact.target_rotation is not None and spec.is_plane:
-            turn = pin.log3(contact.target_rotation @ placement.rotation.T)
-            orientation_drift = math.sqrt(turn @ turn)
         if position_drift > tol.position_drift:
             violations.append(f"{spec.name}: contact moved {position_drift * 1e3:.2f} mm")
         if orientation_drift > tol.orientation_drift:
             violations.append(f"{spec.name}: contact rotated {orientation_drift:.2g} rad")
         return ContactMargins(
-            spec.name, fn, float(friction_ratio), float(cop_ratio), cone_violation, position_drift, orientation_drift
+            spec.name, fn, float(friction_ratio), cop_ratio, cone_violation, position_drift, orientation_drift
         )
+
+
+_NO_ROWS = np.zeros((0, 6))
+_NO_WRENCH = np.zeros(0)
+_NO_POSITION = np.zeros(0)
+_NO_ROTATION = np.zeros((0, 0))

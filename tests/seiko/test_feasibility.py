@@ -56,8 +56,15 @@ def test_each_violation_is_reported(talos):
     # Malformed input.
     nan = q.copy()
     nan[0] = np.nan
-    assert not check(q=nan).feasible
+    assert check(q=nan).violations == ["malformed q or tau"]
     assert not check(tau=tau[:-1]).feasible
+    # Infinities of both signs, whose sum is NaN, and one alone: malformed as well.
+    both = tau.copy()
+    both[0], both[1] = np.inf, -np.inf
+    assert check(tau=both).violations == ["malformed q or tau"]
+    infinite = q.copy()
+    infinite[8] = -np.inf
+    assert check(q=infinite).violations == ["malformed q or tau"]
 
 
 def test_friction_is_checked_on_coulombs_cone_with_the_safety_factor(talos):
@@ -94,4 +101,24 @@ def test_the_centre_of_mass_is_checked_over_the_support_as_made(talos):
     report = checker.check(q, tau, ahead)
     assert report.com_margin < 0.0
     assert any("centre of mass" in v for v in report.violations)
+    assert checker.check(q, tau, base).feasible
+
+
+def test_a_malformed_contact_sample_is_infeasible_not_an_exception(talos):
+    """A wrench of the wrong size for its contact, or with a NaN, or a non-finite target: the
+    check says so in its verdict (the robot service then holds), it does not raise."""
+    checker = FeasibilityChecker(talos.robot)
+    q, tau = talos.seiko.q, talos.seiko.tau
+    base = samples(talos)
+    bad_wrench = base[0].wrench.copy()
+    bad_wrench[2] = np.nan
+    for sample in (
+        dataclasses.replace(base[0], wrench=base[0].wrench[:3]),
+        dataclasses.replace(base[0], wrench=bad_wrench),
+        dataclasses.replace(base[0], target_position=np.array([0.0, np.inf, 0.0])),
+    ):
+        report = checker.check(q, tau, [sample, base[1]])
+        assert not report.feasible
+        assert report.violations[0].startswith("malformed contact left_foot:"), report.violations
+    # and the next, well-formed check is not affected by the refused one
     assert checker.check(q, tau, base).feasible
