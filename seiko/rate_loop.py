@@ -15,9 +15,6 @@ every ``poll_every`` seconds, to timestamp inputs as they arrive.
 operator's commands) arrives just before a tick instead of at a random point of the period:
 the wait for the next tick, up to a whole period, drops out of the input-to-output latency.
 
-``SlackJob`` runs a periodic job (the robot's status) in the time a tick leaves before the next
-deadline, instead of adding it to whichever tick it falls on.
-
 ``freeze_heap`` keeps the garbage collector's pauses out of the ticks: the objects a process
 made at start (the robot model, the solver, the session) are moved out of its reach.
 """
@@ -84,10 +81,6 @@ class RateLoop:
         self.ticks += 1
         return start
 
-    def time_left(self) -> float:
-        """Seconds until the next tick's deadline (negative once it has passed)."""
-        return self._deadline - time.perf_counter()
-
     def mark(self) -> float:
         """Count a tick that something else triggered (lock-step: the simulator's state), now."""
         start = time.perf_counter()
@@ -125,42 +118,6 @@ class RateLoop:
         if not count:
             return 0.0
         return percentile(np.abs(self._periods[:count] - self.period), 99)
-
-
-class SlackJob:
-    """A periodic job that a fixed-rate loop runs in the time its ticks leave over.
-
-    It falls due every ``every`` ticks, and runs at the first tick from then on whose time left
-    before the next deadline exceeds what the job costs (the longest of its recent runs: its cost
-    rises at once to a slower run and falls a tenth of the way toward a faster one) — or, at the
-    latest, at the last tick before it falls due again. So it never makes a tick late that could
-    have waited, and keeps its rate whatever the loop has to spare.
-    """
-
-    def __init__(self, every: int) -> None:
-        if every < 1:
-            raise ValueError("every must be at least 1")
-        self.every = every
-        self.cost = 0.0  # s
-        self.deferred = 0  # runs that waited at least one tick for time
-        self._due_since: int | None = None
-
-    def due(self, tick: int, time_left: float) -> bool:
-        """Whether to run the job after tick ``tick``, with ``time_left`` s before the next deadline."""
-        if self._due_since is None and tick % self.every == 0:
-            self._due_since = tick
-        if self._due_since is None:
-            return False
-        if time_left > self.cost or tick - self._due_since >= self.every - 1:
-            if tick != self._due_since:
-                self.deferred += 1
-            self._due_since = None
-            return True
-        return False
-
-    def ran(self, duration: float) -> None:
-        """What the run took (s)."""
-        self.cost = duration if duration > self.cost else 0.9 * self.cost + 0.1 * duration
 
 
 class PhaseAligner:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import threading
 import time
 from collections import deque
@@ -58,7 +57,7 @@ from seiko.protocol import (
     WrenchFrame,
     encode_info,
 )
-from seiko.rate_loop import SPIN, PhaseAligner, RateLoop, SlackJob, freeze_heap, percentiles, realtime_priority
+from seiko.rate_loop import SPIN, PhaseAligner, RateLoop, freeze_heap, percentiles, realtime_priority
 from seiko.retargeter import Retargeter
 from seiko.robot import Robot
 from seiko.services import session as zsession
@@ -164,8 +163,6 @@ class RobotService:
         self.watch_phases = ContactPhases()
         self.watch_joint_states = JointStateWatch(config.joint_state_timeout)
         self.watch_overruns = OverrunBursts(1.0 / config.rate)
-        # The status (~0.5 ms in the demo) in the ticks' spare time, not on top of every 25th tick.
-        self.status_job = SlackJob(max(1, int(round(config.rate / config.status_rate))))
 
         s, k, inbox = session, self.keys, self.inbox
         # Operator keys arrive in Zenoh-side ring buffers (no Python per message on arrival) that
@@ -297,6 +294,7 @@ class RobotService:
         if self.config.lockstep:
             self.inbox.joint_state_arrived.set()  # answer the state SEIKO started from: the simulator waits for it
         dt = 1.0 / self.config.rate
+        status_every = max(1, int(round(self.config.rate / self.config.status_rate)))
         self.loop = RateLoop(self.config.rate, spin=self.config.spin)
         self.lease.restart_idle_clocks(self.lease.clock())
         log.info("running %s at %.0f Hz on %s", self.preset.name, self.config.rate, self.keys.prefix)
@@ -317,15 +315,11 @@ class RobotService:
                 log.exception("tick failed")
                 self.fault(f"internal error {type(error).__name__}: {error}")
                 self.publish_held()
-            # In lock-step there is no deadline to keep: the status goes out when it is due.
-            time_left = math.inf if self.config.lockstep else self.loop.time_left()
-            if self.status_job.due(self.loop.ticks, time_left):
-                start = time.perf_counter()
+            if self.loop.ticks % status_every == 0:
                 try:
                     self.publish_status()
                 except Exception:  # noqa: BLE001
                     log.exception("status publication failed")
-                self.status_job.ran(time.perf_counter() - start)
         return self.summary()
 
     def phases(self) -> dict[str, ContactPhase]:
@@ -700,7 +694,6 @@ class RobotService:
             "ticks": self.loop.ticks,
             "published": self.published,
             "overruns": self.loop.overruns,
-            "status_deferred": self.status_job.deferred,  # statuses that waited for a tick with time to spare
             "faults": self.fault_count,
             "infeasible": self.infeasible,
             # QPs the primary solver failed on and a fallback solved (or not: then a fault too).

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from seiko.rate_loop import PhaseAligner, RateLoop, SlackJob, percentile
+from seiko.rate_loop import PhaseAligner, RateLoop, percentile
 
 PERIOD = 0.002
 
@@ -122,39 +122,3 @@ def test_freeze_heap_takes_what_lives_out_of_the_collector_and_still_collects_ne
     result = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "ok"
-
-
-def test_a_slack_job_waits_for_a_tick_with_time_for_it_but_keeps_its_rate():
-    job = SlackJob(every=5)
-    job.ran(0.0005)  # it takes 0.5 ms
-    # Due at tick 5; ticks 5 and 6 leave 0.2 and 0.4 ms: too little. Tick 7 leaves 0.9 ms.
-    assert [job.due(t, left) for t, left in ((4, 1.0), (5, 0.0002), (6, 0.0004), (7, 0.0009))] == [False, False, False, True]
-    assert job.deferred == 1
-    # Not due again before tick 10, whatever the time left.
-    assert not any(job.due(t, 1.0) for t in (8, 9))
-    # With no time left at all, it runs at tick 14, the last before it is due again: it keeps its
-    # rate, once per five ticks, however busy the loop.
-    assert [job.due(t, 0.0) for t in range(10, 20)] == [False] * 4 + [True] + [False] * 4 + [True]
-    assert job.deferred == 3
-    assert job.due(20, 1.0) and job.deferred == 3
-
-
-def test_a_slack_jobs_cost_rises_at_once_and_falls_slowly():
-    job = SlackJob(every=1)
-    job.ran(0.001)
-    assert job.cost == 0.001
-    job.ran(0.0002)
-    assert job.cost == pytest.approx(0.00092)  # a tenth of the way down
-    job.ran(0.003)
-    assert job.cost == 0.003
-    with pytest.raises(ValueError):
-        SlackJob(every=0)
-
-
-def test_time_left_counts_down_to_the_next_deadline():
-    loop = RateLoop(1.0 / PERIOD, spin=0.0)
-    loop.wait()
-    first = loop.time_left()
-    assert first <= PERIOD
-    time.sleep(0.0005)
-    assert loop.time_left() < first - 0.0004  # the clock moves it, whatever else the machine does
