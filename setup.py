@@ -57,4 +57,5 @@ def kernel(name: str) -> Extension:
     )
 
 
-setup(ext_modules=[kernel("_linearization"), kernel("_feasibility")])
+# One compiler per module, side by side: each takes ~30 s (Pinocchio's templates).
+setup(ext_modules=[kernel("_linearization"), kernel("_feasibility")], options={"build_ext": {"parallel": 2}})
