@@ -9,7 +9,7 @@ BIN     = $(VENV)/bin
 venv: $(VENV)/.installed
 
 # setup.py and the C++ sources too: the install compiles them into the checkout.
-$(VENV)/.installed: pyproject.toml setup.py $(wildcard seiko/*.cpp)
+$(VENV)/.installed: pyproject.toml setup.py $(wildcard seiko/*.cpp seiko/*.hpp)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'

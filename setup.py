@@ -37,6 +37,7 @@ def kernel(name: str) -> Extension:
     return Extension(
         f"seiko.{name}",
         sources=[f"seiko/{name}.cpp"],
+        depends=["seiko/_kernel.hpp"],
         include_dirs=[
             str(prefix / "include"), str(eigen / "include" / "eigen3"),
             sysconfig.get_paths()["include"], numpy.get_include(),

@@ -1,6 +1,6 @@
 // The numbers of the independent feasibility check (seiko.feasibility documents what each means
 // and turns them into its verdict and messages), from the model alone: its own Pinocchio data,
-// its own mapping of the contact wrenches onto the joints, none of the QP's terms.
+// none of the QP's terms.
 //
 // One check is three calls: ``begin(data, q)`` — frame placements at q; ``contact(...)`` once
 // per enabled contact — its exact physics on the wrench and its drift; ``finish(...)`` — the
@@ -11,11 +11,11 @@
 // The same in Python took ~130 µs for Talos on two feet, most of it converting small matrices
 // between Pinocchio and numpy; the robot service runs it before every reference it publishes.
 
+#include "_kernel.hpp"
+
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/multibody.hpp>
-#include <pinocchio/spatial.hpp>
 
 #include <eigenpy/eigenpy.hpp>
 
@@ -23,21 +23,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
-#include <string>
 #include <vector>
 
 namespace bp = boost::python;
-namespace pin = pinocchio;
-
-using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using Vector = Eigen::VectorXd;
+using namespace seiko;
 
 namespace {
-
-void require(bool condition, const std::string& message) {
-  if (!condition) throw std::invalid_argument(message);
-}
 
 // What a contact kind needs besides its wrench: its frame, friction and, for a plane, the rows
 // of its stability matrix that bound the CoP and the yaw torque (each row · λ >= 0).
@@ -52,7 +43,7 @@ struct ContactKind {
 // The fields ``contact`` writes, in this order (seiko.feasibility.CONTACT_FIELDS names them).
 constexpr int kContactFields = 18;
 // The fields ``finish`` writes (seiko.feasibility.SUMMARY_FIELDS).
-constexpr int kSummaryFields = 9;
+constexpr int kSummaryFields = 10;
 
 class Checker {
  public:
@@ -104,15 +95,13 @@ class Checker {
     require(target_rotation.size() == 0 || (target_rotation.rows() == 3 && target_rotation.cols() == 3),
             "a target rotation is 3 x 3");
     const pin::SE3& placement = data_->oMf[kind.frame];
-    const pin::Frame& frame = model_.frames[kind.frame];
 
     Eigen::Matrix<double, 6, 1> local = Eigen::Matrix<double, 6, 1>::Zero();
     if (kind.plane) {
       local = wrench;
-      fext_[frame.parentJoint] += frame.placement.act(pin::Force(local));
+      add_frame_wrench(model_, fext_, kind.frame, pin::Force(local));
     } else {
-      const Eigen::Vector3d in_frame = placement.rotation().transpose() * wrench;
-      fext_[frame.parentJoint] += frame.placement.act(pin::Force(in_frame, Eigen::Vector3d::Zero()));
+      add_frame_wrench(model_, fext_, kind.frame, world_force_in_frame(placement, wrench));
       local.head<3>() = rotation.transpose() * wrench;
     }
 
@@ -152,7 +141,8 @@ class Checker {
   // ``base_wrench``: empty, or a world [f; τ] on the floating base (torque about its origin).
   // ``out``: kSummaryFields numbers — the largest base residual, the largest torque
   // inconsistency |r_j − τ|, the largest torque ratio |τ_i|/τ_max,i and its joint, the position
-  // margin of the joint nearest its limits (slack included in the choice) and that joint, the CoM.
+  // margin of the joint nearest its limits (slack included in the choice), that joint and its
+  // margin with the slack (< 0: outside its limits), the CoM.
   void finish(const Vector& q, const Vector& tau, const Vector& base_wrench, Eigen::Ref<Vector> out) {
     require(data_ != nullptr, "begin() first");
     require(out.size() == kSummaryFields, "out has the wrong size");
@@ -161,15 +151,12 @@ class Checker {
     const int nj = model_.nv - nv_base_;
     require(q.size() == model_.nq && tau.size() == nj, "q or tau has the wrong size");
     require(base_wrench.size() == 0 || base_wrench.size() == 6, "the base wrench has 0 or 6 entries");
-    if (base_wrench.size() == 6 && nv_base_ > 0) {
-      const Eigen::Matrix3d& R = data.oMi[1].rotation();
-      fext_[1] += pin::Force(R.transpose() * base_wrench.head<3>(), R.transpose() * base_wrench.tail<3>());
-    }
+    if (base_wrench.size() == 6 && nv_base_ > 0) add_base_wrench(data, fext_, base_wrench);
     // r = G(q) − Σ Jᵀλ over all nv rows, by one recursive pass (RNEA with v = a = 0).
     const Vector& residual = pin::computeStaticTorque(model_, data, q, fext_);
     out[0] = nv_base_ > 0 ? residual.head(nv_base_).cwiseAbs().maxCoeff() : 0.0;
     out[1] = nj > 0 ? (residual.tail(nj) - tau).cwiseAbs().maxCoeff() : 0.0;
-    out[2] = out[3] = out[4] = out[5] = 0.0;
+    out[2] = out[3] = out[4] = out[5] = out[6] = 0.0;
     if (nj > 0) {
       Eigen::Index worst;
       out[2] = (tau.cwiseAbs().array() / torque_limit_.array()).maxCoeff(&worst);
@@ -177,7 +164,7 @@ class Checker {
       const Vector joints = q.tail(nj);
       const Vector margin = (joints - position_lower_).cwiseMin(position_upper_ - joints);
       const Vector slack = limit_slack_ * (position_upper_ - position_lower_);
-      (margin + slack).minCoeff(&worst);
+      out[6] = (margin + slack).minCoeff(&worst);
       out[4] = margin[worst];
       out[5] = static_cast<double>(worst);
     }
@@ -191,7 +178,7 @@ class Checker {
   Vector torque_limit_, position_lower_, position_upper_;
   double limit_slack_;
   std::vector<ContactKind> kinds_;
-  pin::container::aligned_vector<pin::Force> fext_;
+  ExternalForces fext_;
   pin::Data* data_ = nullptr;
 };
 

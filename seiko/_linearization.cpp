@@ -18,37 +18,23 @@
 // and copying small matrices; here it is ~25 µs. The outputs are numpy arrays the caller owns
 // (C order), written in place.
 
+#include "_kernel.hpp"
+
 #include <pinocchio/algorithm/centroidal.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
-#include <pinocchio/multibody.hpp>
 
 #include <eigenpy/eigenpy.hpp>
 
 #include <boost/python.hpp>
 
-#include <stdexcept>
-#include <string>
 #include <vector>
 
 namespace bp = boost::python;
-namespace pin = pinocchio;
-
-using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using Vector = Eigen::VectorXd;
+using namespace seiko;
 
 namespace {
-
-Eigen::Matrix3d skew(const Eigen::Vector3d& u) {
-  Eigen::Matrix3d s;
-  s << 0.0, -u[2], u[1], u[2], 0.0, -u[0], -u[1], u[0], 0.0;
-  return s;
-}
-
-void require(bool condition, const std::string& message) {
-  if (!condition) throw std::invalid_argument(message);
-}
 
 // One enabled contact: which effector, its kind, its first column in x and, for a point, the
 // world-fixed contact frame C its force is expressed in.
@@ -115,24 +101,17 @@ class Kernel {
     int offset = 0;
     for (const Contact& contact : contacts_) {
       const int frame_id = frames_[contact.effector];
-      const pin::Frame& frame = model.frames[frame_id];
-      pin::Force local;
       if (contact.plane) {
-        local = pin::Force(wrenches.segment<6>(offset));
+        add_frame_wrench(model, fext_, frame_id, pin::Force(wrenches.segment<6>(offset)));
         offset += 6;
       } else {
         point_forces.push_back(contact.rotation * wrenches.segment<3>(offset));
-        local = pin::Force(data.oMf[frame_id].rotation().transpose() * point_forces.back(), Eigen::Vector3d::Zero());
+        add_frame_wrench(model, fext_, frame_id, world_force_in_frame(data.oMf[frame_id], point_forces.back()));
         offset += 3;
       }
-      fext_[frame.parentJoint] += frame.placement.act(local);
     }
     const bool external = model.njoints > 1 && base_wrench.size() == 6 && (base_wrench.array() != 0.0).any();
-    if (external) {
-      // World axes, torque about the base origin: into the base joint's frame.
-      const Eigen::Matrix3d& R = data.oMi[1].rotation();
-      fext_[1] += pin::Force(R.transpose() * base_wrench.head<3>(), R.transpose() * base_wrench.tail<3>());
-    }
+    if (external) add_base_wrench(data, fext_, base_wrench);
 
     derivative_.setZero();
     pin::computeStaticTorqueDerivatives(model, data, q, fext_, derivative_);
@@ -177,7 +156,7 @@ class Kernel {
   std::vector<Contact> contacts_;
   int wrench_size_ = 0;
   int columns_ = 0;
-  pin::container::aligned_vector<pin::Force> fext_;
+  ExternalForces fext_;
   pin::Data::Matrix6x jacobian_;
   Eigen::MatrixXd derivative_;
 };

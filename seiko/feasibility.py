@@ -116,8 +116,8 @@ class WorstMargins:
 class FeasibilityChecker:
     """Checks references of one robot; keeps its own Pinocchio data.
 
-    The numbers come from the compiled kernel ``seiko._feasibility`` (its own mapping of the
-    wrenches onto the joints, nothing of the QP's); the verdict and its words are made here.
+    The numbers come from the compiled kernel ``seiko._feasibility`` (from the model alone,
+    nothing of the QP's terms); the verdict and its words are made here.
     """
 
     def __init__(self, robot: Robot, tolerances: Tolerances = Tolerances(), com_margin: float = 0.0) -> None:
@@ -179,7 +179,7 @@ class FeasibilityChecker:
         kernel.finish(q, tau, external, summary)
         margins = [self._contact_margins(contact, row, violations) for contact, row in zip(contacts, numbers)]
         supports = [(c.spec, row[6:9], row[9:].reshape(3, 3)) for c, row in zip(contacts, numbers)]
-        com_margin = self._com_margin(summary[6:], supports, violations)
+        com_margin = self._com_margin(summary[7:], supports, violations)
         base, consistency, max_ratio, min_margin = (float(summary[i]) for i in (0, 1, 2, 4))
         if base > tol.base_residual:
             violations.append(f"base equilibrium residual {base:.3g} > {tol.base_residual}")
@@ -187,11 +187,8 @@ class FeasibilityChecker:
             violations.append(f"torques inconsistent with equilibrium by {consistency:.3g} Nm")
         if max_ratio > 1.0 + tol.limit:
             violations.append(f"torque {robot.joint_names[int(summary[3])]} at {max_ratio:.4f} of its limit")
-        if robot.nj:
-            worst = int(summary[5])
-            limits = robot.limits
-            if min_margin + tol.limit * (limits.position_upper[worst] - limits.position_lower[worst]) < 0.0:
-                violations.append(f"joint {robot.joint_names[worst]} outside its limits by {-min_margin:.3g} rad")
+        if robot.nj and summary[6] < 0.0:  # the margin with the slack of tol.limit
+            violations.append(f"joint {robot.joint_names[int(summary[5])]} outside its limits by {-min_margin:.3g} rad")
         return FeasibilityReport(
             feasible=not violations,
             base_residual=base,
