@@ -128,16 +128,20 @@ def track(
     (samples x joints) after ``settle`` between each feedback and the commands in force
     around its stamp.
 
-    A feedback stamped s is compared with every command sent in [s - latency, s] and
-    with the one that was in force at s - latency: the driver holds the last command,
-    so a stall of this (test) thread or of the machine shows up as a later command,
-    not as a tracking error, while a joint that does not follow still fails.
+    A feedback stamped s is compared with every command sent in [s - latency - gap, s] and
+    with the one that was in force at its start, where gap is the silence of that joint's
+    feedback before s (the stamp seen before it): the driver holds the last command, so a
+    stall of this (test) thread shows up as a later command, and one of the driver or the
+    motors' side as a silence the reply that ends it may lag by, not as a tracking error,
+    while a joint that does not follow still fails.
     """
     capacity = int(seconds / 0.002) + 1  # at most one command per 2 ms sleep
     stamps = np.full(capacity, np.inf)
     commands = np.zeros((capacity, len(center)))
     errors = []
     w = 2 * math.pi * freq
+    seen = np.full(len(center), np.nan)  # each joint's latest feedback stamp seen so far
+    gaps = np.zeros(len(center))  # the silence before it
     t0 = time.monotonic()
     for k in range(capacity):
         if (t := time.monotonic() - t0) >= seconds:
@@ -149,9 +153,12 @@ def track(
         if t <= settle:
             continue
         state = driver.state()
+        new = state.stamps != seen
+        gaps[new] = np.nan_to_num(state.stamps - seen, nan=0.0)[new]
+        seen = state.stamps.copy()
         error = np.empty(len(center))
         for j, (position, stamp) in enumerate(zip(state.positions, state.stamps)):
-            first = max(int(np.searchsorted(stamps[: k + 1], stamp - latency)) - 1, 0)
+            first = max(int(np.searchsorted(stamps[: k + 1], stamp - latency - gaps[j])) - 1, 0)
             last = max(int(np.searchsorted(stamps[: k + 1], stamp)), first + 1)
             error[j] = np.abs(commands[first:last, j] - position).min()
         errors.append(error)

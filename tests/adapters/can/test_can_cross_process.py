@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import signal
+import threading
 import time
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
 from can_testlib import DEPLOY, assert_tracks, track
-from harness import free_port
+from harness import free_port, wait_until
 
 from seiko.adapters.can.driver import CanJointDriver, DriverMode, JointMode
 from seiko.adapters.can.emulator import EmulatorProcess
@@ -37,36 +39,49 @@ def test_quadruped_over_zenoh_across_processes(prefix):
             print(
                 f"\n12 joints over zenoh, emulator in a child process: {timing.rate_hz:.0f} Hz (target 500), "
                 f"p99 period {timing.period_p99 * 1e3:.2f} ms; tracking error median {np.median(errors):.4f}, "
-                f"max {errors.max():.4f} rad"
+                f"worst joint's 90th percentile {np.quantile(errors, 0.9, axis=0).max():.4f}, max {errors.max():.4f} rad"
             )
             assert_tracks(errors, driver.joint_names)
             assert driver.status().faults == {}
 
-            # the motors' process dies: every joint faults, the loop carries on
-            child.process.send_signal(signal.SIGKILL)
-            child.process.wait(timeout=5)
-            hold = driver.state().positions
-            t0 = time.monotonic()
-            while time.monotonic() - t0 < 2.0:
-                driver.command(hold)
-                if all(j.mode == JointMode.FAULT for j in driver.status().joints):
-                    break
-                time.sleep(0.002)
-            st = driver.status()
-            assert all(j.mode == JointMode.FAULT and "no feedback" in j.fault for j in st.joints)
-            assert st.mode == DriverMode.ENABLED  # commands keep coming: no watchdog, just faults
+            # From here on a thread streams the hold command, as a robot service would: the test
+            # thread waits on the child processes, which can take seconds on a loaded machine,
+            # and the driver's command watchdog (0.3 s) must not be what this part tests.
+            with streaming(driver, driver.state().positions):
+                # the motors' process dies: every joint faults, the loop carries on
+                child.process.send_signal(signal.SIGKILL)
+                child.process.wait(timeout=5)
+                faulted = wait_until(lambda: all(j.mode == JointMode.FAULT for j in driver.status().joints), 5.0)
+                st = driver.status()
+                assert faulted and all("no feedback" in j.fault for j in st.joints), st.faults
+                assert st.mode == DriverMode.ENABLED  # commands keep coming: no watchdog, just faults
 
-            # new motors on the same endpoint (power-cycled, disabled): Zenoh reconnects, the driver re-enables
-            with EmulatorProcess(MAP, interface="zenoh", channel_prefix=prefix, listen=[endpoint]):
-                t_restart = time.monotonic()
-                recovered = False
-                while not recovered and time.monotonic() - t_restart < 20.0:
-                    driver.command(hold)
-                    recovered = all(j.mode == JointMode.ACTIVE for j in driver.status().joints)
-                    time.sleep(0.002)
-                print(f"recovered after the motors' process restart in {time.monotonic() - t_restart:.2f} s")
-                assert recovered, driver.status().faults
-                assert all(j.recoveries >= 1 for j in driver.status().joints)
+                # new motors on the same endpoint (power-cycled, disabled): Zenoh reconnects, the driver re-enables
+                with EmulatorProcess(MAP, interface="zenoh", channel_prefix=prefix, listen=[endpoint]):
+                    t_restart = time.monotonic()
+                    recovered = wait_until(lambda: all(j.mode == JointMode.ACTIVE for j in driver.status().joints), 20.0)
+                    print(f"recovered after the motors' process restart in {time.monotonic() - t_restart:.2f} s")
+                    assert recovered, (driver.status().mode, driver.status().faults)
+                    assert all(j.recoveries >= 1 for j in driver.status().joints)
+
+
+@contextmanager
+def streaming(driver: CanJointDriver, positions: np.ndarray, period: float = 0.002):
+    """Command ``positions`` every ``period`` from a thread while the block runs."""
+    stop = threading.Event()
+
+    def run() -> None:
+        while not stop.is_set():
+            driver.command(positions)
+            stop.wait(period)
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
 
 
 def test_emulator_process_reports_a_bad_map(tmp_path):
