@@ -1,5 +1,6 @@
 """The compiled parts of seiko, C++ on Pinocchio's C++ API: ``seiko._linearization`` (the model
-terms of each SEIKO step) and ``seiko._feasibility`` (the numbers of the feasibility check).
+terms of each SEIKO step), ``seiko._feasibility`` (the numbers of the feasibility check) and
+``seiko._pose_error`` (the pose errors of the QP's pose rows).
 
 Everything else is declared in pyproject.toml. Each extension compiles against the headers and
 libraries that the ``pin`` wheel ships under ``cmeel.prefix`` (Pinocchio, Boost.Python, eigenpy)
@@ -32,8 +33,9 @@ prefix, eigen = cmeel_prefix("pinocchio"), cmeel_prefix("eigen3")
 python = f"python{sys.version_info.major}{sys.version_info.minor}"
 
 
-def kernel(name: str) -> Extension:
-    """``seiko.<name>`` from ``seiko/<name>.cpp``, compiled against the pin wheel's Pinocchio."""
+def kernel(name: str, link_pinocchio: bool = True) -> Extension:
+    """``seiko.<name>`` from ``seiko/<name>.cpp``, compiled against the pin wheel's Pinocchio
+    (``link_pinocchio=False``: its headers alone, a module of plain CPython)."""
     return Extension(
         f"seiko.{name}",
         sources=[f"seiko/{name}.cpp"],
@@ -42,8 +44,8 @@ def kernel(name: str) -> Extension:
             str(prefix / "include"), str(eigen / "include" / "eigen3"),
             sysconfig.get_paths()["include"], numpy.get_include(),
         ],
-        library_dirs=[str(prefix / "lib")],
-        libraries=["pinocchio_default", f"boost_{python}", "eigenpy"],
+        library_dirs=[str(prefix / "lib")] if link_pinocchio else [],
+        libraries=["pinocchio_default", f"boost_{python}", "eigenpy"] if link_pinocchio else [],
         # The definitions pinocchio's CMake config gives its users: the same layouts as the wheel's build.
         define_macros=[
             ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None), ("PINOCCHIO_WITH_COLLISION", None),
@@ -53,10 +55,11 @@ def kernel(name: str) -> Extension:
         extra_compile_args=["-std=c++17", "-O3", "-g0"],
         # Where the libraries are beside an installed wheel (site-packages/seiko/ -> cmeel.prefix/lib);
         # an editable checkout finds them already loaded by `import pinocchio`.
-        runtime_library_dirs=["$ORIGIN/../cmeel.prefix/lib"],
+        runtime_library_dirs=["$ORIGIN/../cmeel.prefix/lib"] if link_pinocchio else [],
         language="c++",
     )
 
 
-# One compiler per module, side by side: each takes ~30 s (Pinocchio's templates).
-setup(ext_modules=[kernel("_linearization"), kernel("_feasibility")], options={"build_ext": {"parallel": 2}})
+# One compiler per module, side by side: each of the first two takes ~30 s (Pinocchio's templates).
+extensions = [kernel("_linearization"), kernel("_feasibility"), kernel("_pose_error", link_pinocchio=False)]
+setup(ext_modules=extensions, options={"build_ext": {"parallel": 2}})

@@ -39,12 +39,6 @@ def clamp_norm(e: np.ndarray, max_norm: float) -> np.ndarray:
     return e * (max_norm / n) if n > max_norm else e
 
 
-def clamp_norm_into(e: np.ndarray, max_norm: float, scale: float, out: np.ndarray) -> None:
-    """``out = scale · clamp_norm(e, max_norm)``, written in place (the QP's 2 ms path)."""
-    n = _norm(e)
-    np.multiply(e, scale * (max_norm / n) if n > max_norm else scale, out=out)
-
-
 def clamp_each(e: np.ndarray, max_abs: float) -> np.ndarray:
     """Clip every component of ``e`` into ``[-max_abs, max_abs]`` (direction not preserved)."""
     return np.clip(np.asarray(e, dtype=float), -max_abs, max_abs)

@@ -9,12 +9,12 @@ next step. No clamp.
 
 from __future__ import annotations
 
-import numpy as np
-import pinocchio as pin
+import math
 
 from seiko.contact import EffectorState
 from seiko.limits.limit import Equality
 from seiko.linearization import Linearization, Variables
+from seiko.pose_error import position_error_into, rotation_error_into
 
 
 class ContactHold(Equality):
@@ -32,6 +32,6 @@ class ContactHold(Equality):
     def rhs(self, lin: Linearization, out) -> None:
         contact, inv_dt = self.contact, 1.0 / lin.dt
         position, rotation = lin.pose(contact)
-        np.multiply(contact.target_position - position, inv_dt, out=out[:3])
+        position_error_into(contact.target_position, position, math.inf, inv_dt, out[:3])
         if contact.is_plane:
-            np.multiply(pin.log3(contact.target_rotation @ rotation.T), inv_dt, out=out[3:])
+            rotation_error_into(contact.target_rotation, rotation, math.inf, inv_dt, out[3:])

@@ -11,11 +11,10 @@ effector's ``weight_position`` (×3) and ``weight_orientation`` (×3).
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from seiko.contact import EffectorState
-from seiko.filters.clamp import clamp_norm_into
 from seiko.linearization import Linearization, Variables
+from seiko.pose_error import position_error_into, rotation_error_into
 from seiko.tasks.task import Task
 
 
@@ -40,5 +39,5 @@ class EffectorPoseTask(Task):
         effector = self.effector
         position, rotation = lin.pose(effector)
         spec, inv_dt = effector.spec, 1.0 / lin.dt
-        clamp_norm_into(effector.target_position - position, spec.clamp_position, inv_dt, out[:3])
-        clamp_norm_into(pin.log3(effector.target_rotation @ rotation.T), spec.clamp_orientation, inv_dt, out[3:])
+        position_error_into(effector.target_position, position, spec.clamp_position, inv_dt, out[:3])
+        rotation_error_into(effector.target_rotation, rotation, spec.clamp_orientation, inv_dt, out[3:])

@@ -9,11 +9,10 @@ effector may turn about the contact point, and this term keeps it near the targe
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from seiko.contact import EffectorState
-from seiko.filters.clamp import clamp_norm_into
 from seiko.linearization import Linearization, Variables
+from seiko.pose_error import rotation_error_into
 from seiko.tasks.task import Task
 
 
@@ -34,5 +33,5 @@ class PointOrientationTask(Task):
 
     def target(self, lin: Linearization, out: np.ndarray) -> None:
         effector = self.effector
-        error = pin.log3(effector.target_rotation @ lin.pose(effector)[1].T)
-        clamp_norm_into(error, effector.spec.clamp_orientation, 1.0 / lin.dt, out)
+        rotation = lin.pose(effector)[1]
+        rotation_error_into(effector.target_rotation, rotation, effector.spec.clamp_orientation, 1.0 / lin.dt, out)
