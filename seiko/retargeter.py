@@ -37,6 +37,7 @@ from seiko.filters import (
     clamp_orientation_update_into_sphere,
     clamp_position_update_into_sphere,
 )
+from seiko.filters import quaternion
 from seiko.filters.pose_command import IDENTITY, ZERO
 from seiko.preset import Preset, PresetError
 from seiko.protocol import EffectorReference, Header, Kind, Reference
@@ -510,7 +511,7 @@ class Retargeter:
             contact_frame = effector.target_rotation if effector.is_plane else effector.contact_rotation
             effectors.append(EffectorReference(
                 name, self.switching.phase(name), wrench, effector.target_position.copy(),
-                pin.Quaternion(effector.target_rotation).coeffs(), pin.Quaternion(contact_frame).coeffs(),
+                _quaternion(effector.target_rotation), _quaternion(contact_frame),
             ))
         return Reference(
             header or Header(Kind.REFERENCE, 0, self.time, "", 0), command_seq, command_stamp,
@@ -575,6 +576,12 @@ def initial_configuration(robot: Robot, preset: Preset, joint_positions: np.ndar
         centre = np.mean([data.oMf[robot.frame_id(e.frame)].translation for e in defaults], axis=0)
         q[:3] -= centre
     return q
+
+
+def _quaternion(rotation: np.ndarray) -> np.ndarray:
+    """The unit quaternion (xyzw) of a rotation matrix, as ``pin.Quaternion(R).coeffs()`` gives it
+    to the last bit: in floats, a third of its cost (eight per reference, every tick)."""
+    return np.array(quaternion.from_matrix(rotation.tolist()))
 
 
 def _is_rotation(rotation: np.ndarray) -> bool:

@@ -30,6 +30,7 @@ import numpy as np
 
 MAX_STRING = 4096  # bytes of a string without a tighter limit
 MAX_VALUES = 4096  # values of a list<f64> without a tighter limit
+_F8 = np.dtype("<f8")  # the wire's doubles
 
 
 class ProtocolError(ValueError):
@@ -60,9 +61,14 @@ class Writer:
 
     def array(self, values) -> None:
         """A ``list[float64]``: length, then the raw little-endian doubles."""
-        array = np.asarray(values, dtype="<f8").ravel()
-        self.varint(array.shape[0])
-        self.buffer += array.tobytes()
+        if type(values) is not np.ndarray or values.dtype is not _F8 or values.ndim != 1 or not values.flags.c_contiguous:
+            values = np.ascontiguousarray(values, dtype=_F8).ravel()
+        size = values.shape[0]
+        if size < 0x80:
+            self.buffer.append(size)
+        else:
+            self.varint(size)
+        self.buffer += values.data  # its memory as is: no bytes object in between (not the array: numpy would add)
 
     def bytes(self) -> bytes:
         return bytes(self.buffer)
