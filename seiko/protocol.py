@@ -528,7 +528,7 @@ class Wrench:
     SCHEMA = Schema(
         Field("frame", Code(WrenchFrame, "wrench frame")),
         Field("wrench", F64s(6), finite=True, error="a wrench is 6 finite values"),
-        rules=(Rule(lambda m: np.abs(m.wrench).max() <= MAX_WRENCH,
+        rules=(Rule(lambda m: max(map(abs, np.asarray(m.wrench, dtype=float).tolist())) <= MAX_WRENCH,
                     f"a wrench component above {MAX_WRENCH:.0e} N or Nm is absurd"),),
     )
 

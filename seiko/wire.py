@@ -41,6 +41,14 @@ class UnknownCode(ProtocolError):
     """An enum code this build does not know (its message is labelled by the struct holding it)."""
 
 
+def all_finite(values) -> bool:
+    """Whether every value is finite. A message's arrays are short: up to a few dozen values,
+    Python's float check of each is cheaper than numpy's per-call cost (0.5 against 1.9 µs at six)."""
+    if type(values) is np.ndarray and values.ndim == 1 and values.shape[0] <= 32:
+        return all(map(math.isfinite, values.tolist()))
+    return bool(np.isfinite(values).all())
+
+
 # --- encoding primitives (zenoh-ext serialization) ----------------------------------------------
 
 
@@ -344,13 +352,13 @@ class Schema(WireType):
     def _validator(self) -> Callable[[Any], None]:
         """The field checks in wire order (size, then finite; a nested list's elements their own
         checks and rules), then the rules."""
-        source = _Source(self.cls, "validate(_m)", _error=self._field_error, _isfinite=np.isfinite, _finite=math.isfinite)
+        source = _Source(self.cls, "validate(_m)", _error=self._field_error, _all_finite=all_finite, _finite=math.isfinite)
         for f in self.fields:
             if f.wire.size is not None:
                 source.line(f"if len(_m.{f.name}) != {f.wire.size}:")
                 source.line(f"    raise _error({source.name('field', f)}, _m, 'size')")
             if f.finite:
-                test = f"_finite(_m.{f.name})" if f.wire.fmt is not None else f"_isfinite(_m.{f.name}).all()"
+                test = f"_finite(_m.{f.name})" if f.wire.fmt is not None else f"_all_finite(_m.{f.name})"
                 source.line(f"if not {test}:").line(f"    raise _error({source.name('field', f)}, _m, 'finite')")
             item = getattr(f.wire, "item", None)
             if isinstance(item, Schema) and item.checked:
