@@ -9,7 +9,10 @@ dense task rows in ``A`` (weights ``w``), equality rows, inequality rows — and
 in two parts: ``prepare`` — everything that depends on the state alone (the matrices, ``P``'s
 dense part, the equalities), which a control loop computes right after publishing — and
 ``build`` — the targets, the diagonal terms and the bounds, on the command-to-reference path.
-Buffers are allocated once per layout.
+Buffers are allocated once per layout. The blocks write their rows (and the diagonal tasks and
+the bounds their values) into the layout's buffers; ``P``'s dense part is numpy's (BLAS), the rest
+of the stacking — the diagonal terms, ``c``, the intersection of the bounds — one compiled call
+(``seiko/_qp_layout.cpp``).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seiko._qp_layout import assemble_into
 from seiko.limits.limit import Bound, Equality, Inequality
 from seiko.linearization import Linearization, Variables
 from seiko.qp_problem import QPProblem, QPSolution
@@ -54,16 +58,30 @@ class QPLayout:
         self.G = np.zeros((sum(sizes[2]), n))
         self.lower, self.upper = np.zeros(self.G.shape[0]), np.zeros(self.G.shape[0])
         self.Aw = np.zeros((n, self.A.shape[0]))
-        self.P = np.zeros((n, n))
+        self.P = np.zeros((n, n))  # the dense part Aᵀ W A
         self.tasks = self._place(tasks, sizes[0], self.A, self.b)
         self.equalities = self._place(equalities, sizes[1], self.A_eq, self.b_eq)
         self.inequalities = self._place(inequalities, sizes[2], self.G, self.lower, self.upper)
-        # Columns depend on the variables alone: found once per layout.
-        self.diagonal = [(task, task.columns(variables)) for task in diagonal]
-        self.bounds = [(bound, bound.columns(variables)) for bound in bounds]
+        # Columns depend on the variables alone: found once per layout. Each diagonal task and
+        # each bound gets a slice of a flat buffer, whose entries are its columns' values.
+        self.diagonal, self._diagonal_columns = self._columns([(task, task.columns(variables)) for task in diagonal])
+        self.bounds, self._box_columns = self._columns([(bound, bound.columns(variables)) for bound in bounds])
+        self._diagonal_values = np.zeros((2, self._diagonal_columns.size))  # weights, targets
+        self._box_values = np.zeros((2, self._box_columns.size))  # lower, upper
+        self._no_box = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
         self.names = [name for entry in self.inequalities for name in entry.block.names(variables)]
-        self._unbounded = (np.full(n, -np.inf), np.full(n, np.inf))  # copied: cheaper than np.full
         self._box: list[tuple[Bound, slice, np.ndarray, np.ndarray]] = []  # the last build's bounds
+
+    @staticmethod
+    def _columns(blocks: list[tuple[object, slice]]) -> tuple[list[tuple[object, slice, slice]], np.ndarray]:
+        """Each block with its columns and its entries' slice of the flat buffer; the columns of the entries."""
+        placed, columns, start = [], [], 0
+        for block, cols in blocks:
+            size = cols.stop - cols.start
+            placed.append((block, cols, slice(start, start + size)))
+            columns.append(np.arange(cols.start, cols.stop))
+            start += size
+        return placed, np.concatenate(columns).astype(np.int64) if columns else np.zeros(0, dtype=np.int64)
 
     @staticmethod
     def _place(
@@ -92,26 +110,27 @@ class QPLayout:
         """The QP at the current targets (``prepare`` done for this state)."""
         for entry in self.tasks:
             entry.block.target(lin, entry.vector)
-        c = self.Aw @ self.b
-        np.negative(c, out=c)
-        P = self.P.copy()
-        n = self.variables.n
-        diagonal = P.reshape(-1)[:: n + 1]
-        for task, columns in self.diagonal:
-            weights = task.weights(lin)
-            diagonal[columns] += weights
-            c[columns] -= weights * task.target(lin)
-        x_lower, x_upper = self._unbounded[0].copy(), self._unbounded[1].copy()
+        weights, targets = self._diagonal_values
+        for task, _, entries in self.diagonal:
+            weights[entries] = task.weights(lin)
+            targets[entries] = task.target(lin)
         self._box = []
+        if inequalities:
+            for entry in self.inequalities:
+                entry.block.bounds(lin, entry.vector, entry.upper)
+            lower, upper = self._box_values
+            for bound, columns, entries in self.bounds:
+                bound_lower, bound_upper = bound.bounds(lin)
+                lower[entries], upper[entries] = bound_lower, bound_upper
+                self._box.append((bound, columns, bound_lower, bound_upper))
+            box = (self._box_columns, lower, upper)
+        else:
+            box = self._no_box
+        n = self.variables.n
+        P, c, x_lower, x_upper = np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n)
+        assemble_into(self.P, self.A, self.w, self.b, self._diagonal_columns, weights, targets, *box, P, c, x_lower, x_upper)
         if not inequalities:
             return QPProblem(P, c, self.A_eq, self.b_eq, np.zeros((0, n)), np.zeros(0), np.zeros(0), x_lower, x_upper)
-        for entry in self.inequalities:
-            entry.block.bounds(lin, entry.vector, entry.upper)
-        for bound, columns in self.bounds:
-            lower, upper = bound.bounds(lin)
-            np.maximum(x_lower[columns], lower, out=x_lower[columns])
-            np.minimum(x_upper[columns], upper, out=x_upper[columns])
-            self._box.append((bound, columns, lower, upper))
         return QPProblem(P, c, self.A_eq, self.b_eq, self.G, self.lower.copy(), self.upper.copy(), x_lower, x_upper)
 
     def active(self, lin: Linearization, solution: QPSolution, tolerance: float = 1e-9) -> list[str]:

@@ -1,0 +1,134 @@
+// The arithmetic of seiko.qp_layout, compiled: what stacks the blocks' rows into one QP.
+//
+//   assemble_into(P_dense, A, w, b, diagonal, diagonal_weights, diagonal_targets,
+//                 box, box_lower, box_upper, P, c, x_lower, x_upper):
+//       P = P_dense + Σ_d diag(w_d)       at the columns ``diagonal`` (repeats add up)
+//       c = −Aᵀ (w ∘ b) − Σ_d w_d ∘ b_d
+//       x_lower = max over the bounds at each column ``box`` (−inf where none), x_upper = min (+inf)
+//
+// P_dense = Aᵀ diag(w) A is numpy's (its BLAS kernels beat Eigen's portable build at this size:
+// 12 against 37 µs for Talos). The layout owns every buffer (C-contiguous float64, int64 column
+// indices) and fills the diagonal terms and the bounds from its blocks before the call. Plain CPython and numpy C API:
+// one call per step replaces some thirty numpy calls on small slices, whose per-call overhead
+// was most of their cost. Wrong shapes, dtypes or layouts raise ValueError; a column index out
+// of range raises IndexError.
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using MatrixMap = Eigen::Map<RowMatrix>;
+using VectorMap = Eigen::Map<Eigen::VectorXd>;
+
+// A C-contiguous array of ``type`` with ``ndim`` dimensions (rows, cols; -1: any), or an error.
+PyArrayObject* checked(PyObject* object, int type, int ndim, npy_intp rows, npy_intp cols, const char* name) {
+  auto* array = reinterpret_cast<PyArrayObject*>(object);
+  if (!PyArray_Check(object) || PyArray_TYPE(array) != type || PyArray_NDIM(array) != ndim ||
+      !PyArray_IS_C_CONTIGUOUS(array) || !PyArray_ISWRITEABLE(array) ||
+      (rows >= 0 && PyArray_DIM(array, 0) != rows) || (ndim == 2 && cols >= 0 && PyArray_DIM(array, 1) != cols)) {
+    PyErr_Format(PyExc_ValueError, "%s: expected a writable C-contiguous %s array of %d dimension(s) of the layout's size",
+                 name, type == NPY_DOUBLE ? "float64" : "int64", ndim);
+    return nullptr;
+  }
+  return array;
+}
+
+MatrixMap matrix(PyArrayObject* a) {
+  return MatrixMap(static_cast<double*>(PyArray_DATA(a)), PyArray_DIM(a, 0), PyArray_DIM(a, 1));
+}
+VectorMap vector(PyArrayObject* a) { return VectorMap(static_cast<double*>(PyArray_DATA(a)), PyArray_DIM(a, 0)); }
+const npy_int64* indices(PyArrayObject* a) { return static_cast<const npy_int64*>(PyArray_DATA(a)); }
+
+bool in_range(const npy_int64* columns, npy_intp count, npy_intp n) {
+  for (npy_intp i = 0; i < count; ++i) {
+    if (columns[i] < 0 || columns[i] >= n) {
+      PyErr_Format(PyExc_IndexError, "column %lld outside the %lld variables", static_cast<long long>(columns[i]),
+                   static_cast<long long>(n));
+      return false;
+    }
+  }
+  return true;
+}
+
+PyObject* assemble_into(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
+  if (nargs != 14) {
+    PyErr_SetString(PyExc_TypeError,
+                    "assemble_into(P_dense, A, w, b, diagonal, diagonal_weights, diagonal_targets, box, box_lower, "
+                    "box_upper, P, c, x_lower, x_upper)");
+    return nullptr;
+  }
+  PyArrayObject* P_dense = checked(args[0], NPY_DOUBLE, 2, -1, -1, "P_dense");
+  if (!P_dense) return nullptr;
+  const npy_intp n = PyArray_DIM(P_dense, 0);
+  PyArrayObject* A = checked(args[1], NPY_DOUBLE, 2, -1, n, "A");
+  if (!A) return nullptr;
+  const npy_intp m = PyArray_DIM(A, 0);
+  PyArrayObject* w = checked(args[2], NPY_DOUBLE, 1, m, -1, "w");
+  PyArrayObject* b = w ? checked(args[3], NPY_DOUBLE, 1, m, -1, "b") : nullptr;
+  PyArrayObject* diagonal = b ? checked(args[4], NPY_INT64, 1, -1, -1, "diagonal") : nullptr;
+  if (!diagonal) return nullptr;
+  const npy_intp k = PyArray_DIM(diagonal, 0);
+  PyArrayObject* dw = checked(args[5], NPY_DOUBLE, 1, k, -1, "diagonal_weights");
+  PyArrayObject* db = dw ? checked(args[6], NPY_DOUBLE, 1, k, -1, "diagonal_targets") : nullptr;
+  PyArrayObject* box = db ? checked(args[7], NPY_INT64, 1, -1, -1, "box") : nullptr;
+  if (!box) return nullptr;
+  const npy_intp kb = PyArray_DIM(box, 0);
+  PyArrayObject* lo = checked(args[8], NPY_DOUBLE, 1, kb, -1, "box_lower");
+  PyArrayObject* hi = lo ? checked(args[9], NPY_DOUBLE, 1, kb, -1, "box_upper") : nullptr;
+  PyArrayObject* P = hi ? checked(args[10], NPY_DOUBLE, 2, n, n, "P") : nullptr;
+  PyArrayObject* c = P ? checked(args[11], NPY_DOUBLE, 1, n, -1, "c") : nullptr;
+  PyArrayObject* x_lower = c ? checked(args[12], NPY_DOUBLE, 1, n, -1, "x_lower") : nullptr;
+  PyArrayObject* x_upper = x_lower ? checked(args[13], NPY_DOUBLE, 1, n, -1, "x_upper") : nullptr;
+  if (!x_upper || PyArray_DIM(P_dense, 1) != n) {
+    if (x_upper) PyErr_SetString(PyExc_ValueError, "P_dense: expected a square matrix");
+    return nullptr;
+  }
+  const npy_int64 *d = indices(diagonal), *bx = indices(box);
+  if (!in_range(d, k, n) || !in_range(bx, kb, n)) return nullptr;
+
+  MatrixMap p = matrix(P);
+  p = matrix(P_dense);
+  VectorMap cv = vector(c);
+  cv.noalias() = -(matrix(A).transpose() * vector(w).cwiseProduct(vector(b)));
+  const VectorMap weights = vector(dw), targets = vector(db);
+  for (npy_intp i = 0; i < k; ++i) {
+    p(d[i], d[i]) += weights[i];
+    cv[d[i]] -= weights[i] * targets[i];
+  }
+  VectorMap lower = vector(x_lower), upper = vector(x_upper);
+  lower.setConstant(-std::numeric_limits<double>::infinity());
+  upper.setConstant(std::numeric_limits<double>::infinity());
+  const VectorMap box_lower = vector(lo), box_upper = vector(hi);
+  // As numpy's maximum and minimum: a NaN bound stays NaN (the solver refuses it), never dropped.
+  for (npy_intp i = 0; i < kb; ++i) {
+    double &l = lower[bx[i]], &u = upper[bx[i]];
+    l = std::isnan(l) || std::isnan(box_lower[i]) ? NAN : std::max(l, box_lower[i]);
+    u = std::isnan(u) || std::isnan(box_upper[i]) ? NAN : std::min(u, box_upper[i]);
+  }
+  Py_RETURN_NONE;
+}
+
+PyMethodDef methods[] = {
+    {"assemble_into", reinterpret_cast<PyCFunction>(reinterpret_cast<void (*)()>(assemble_into)), METH_FASTCALL,
+     "The QP's P, c and variable bounds from the layout's buffers."},
+    {nullptr, nullptr, 0, nullptr},
+};
+
+PyModuleDef module = {PyModuleDef_HEAD_INIT, "_qp_layout", "The arithmetic of seiko.qp_layout.", -1, methods};
+
+}  // namespace
+
+PyMODINIT_FUNC PyInit__qp_layout() {
+  import_array();
+  return PyModule_Create(&module);
+}
