@@ -129,6 +129,13 @@ class RobotService:
             self.retargeter.seiko.set_plain_ik(True)
         self.effector_names = set(self.retargeter.effector_names)
         self.checker = FeasibilityChecker(self.robot, com_margin=self.preset.support.com_margin)
+        # What a measured joint state may hold (poll_joint_state): the URDF's range with slack, 10x its speeds.
+        model = self.robot.model
+        self._joint_state_bounds = (
+            model.lowerPositionLimit[self.robot.nq_base :] - JOINT_RANGE_SLACK,
+            model.upperPositionLimit[self.robot.nq_base :] + JOINT_RANGE_SLACK,
+            10.0 * model.velocityLimit[self.robot.nv_base :],
+        )
         # One sequence per key (reference, status, control): a gap in a stream's seq is what a
         # receiver missed of it.
         self.sequencers = {kind: Sequencer(f"robot/{config.robot_id}") for kind in (Kind.REFERENCE, Kind.STATUS, Kind.CONTROL_REPLY)}
@@ -571,18 +578,16 @@ class RobotService:
             self.reject(f"malformed joints/state: {error}")
             return
         robot, nj = self.robot, self.robot.nj
-        model = robot.model
         if state.positions.shape != (nj,):
             self.reject(f"joints/state has {state.positions.shape[0]} joints, {self.preset.name} has {nj}")
             return
-        lower = model.lowerPositionLimit[robot.nq_base :] - JOINT_RANGE_SLACK
-        upper = model.upperPositionLimit[robot.nq_base :] + JOINT_RANGE_SLACK
+        lower, upper, speed = self._joint_state_bounds
         outside = np.nonzero((state.positions < lower) | (state.positions > upper))[0]
         if outside.size:
             joint = robot.joint_names[outside[0]]
             self.reject(f"joints/state: {joint} at {state.positions[outside[0]]:.3g} rad, outside its range")
             return
-        if state.velocities.size and np.any(np.abs(state.velocities) > 10.0 * model.velocityLimit[robot.nv_base :]):
+        if state.velocities.size and np.any(np.abs(state.velocities) > speed):
             self.reject("joints/state: velocities beyond 10x the URDF limits")
             return
         self.joint_state = state
