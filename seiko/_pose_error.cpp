@@ -62,35 +62,37 @@ PyObject* write_clamped(const Eigen::Vector3d& error, double max_norm, double sc
   Py_RETURN_NONE;
 }
 
-bool scalars(PyObject* const* args, double& max_norm, double& scale) {
-  max_norm = PyFloat_AsDouble(args[2]);
-  scale = PyFloat_AsDouble(args[3]);
+// The arguments (target, current, max_norm, scale, out): ``rows`` 0 for 3-vectors, 3 for rotations.
+struct Arguments {
+  PyArrayObject *target, *current, *out;
+  double max_norm, scale;
+};
+
+bool parse(PyObject* const* args, Py_ssize_t nargs, int rows, const char* usage, const char* current, Arguments& a) {
+  if (nargs != 5) {
+    PyErr_SetString(PyExc_TypeError, usage);
+    return false;
+  }
+  a.target = float_array(args[0], rows, "target");
+  a.current = a.target ? float_array(args[1], rows, current) : nullptr;
+  a.out = a.current ? float_array(args[4], 0, "out", true) : nullptr;
+  if (!a.out) return false;
+  a.max_norm = PyFloat_AsDouble(args[2]);
+  a.scale = PyFloat_AsDouble(args[3]);
   return !PyErr_Occurred();
 }
 
 PyObject* position_error_into(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
-  if (nargs != 5) {
-    PyErr_SetString(PyExc_TypeError, "position_error_into(target, position, max_norm, scale, out)");
-    return nullptr;
-  }
-  PyArrayObject *target = float_array(args[0], 0, "target"), *position = target ? float_array(args[1], 0, "position") : nullptr;
-  PyArrayObject* out = position ? float_array(args[4], 0, "out", true) : nullptr;
-  double max_norm, scale;
-  if (!out || !scalars(args, max_norm, scale)) return nullptr;
-  return write_clamped(vector3(target) - vector3(position), max_norm, scale, out);
+  Arguments a;
+  if (!parse(args, nargs, 0, "position_error_into(target, position, max_norm, scale, out)", "position", a)) return nullptr;
+  return write_clamped(vector3(a.target) - vector3(a.current), a.max_norm, a.scale, a.out);
 }
 
 PyObject* rotation_error_into(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
-  if (nargs != 5) {
-    PyErr_SetString(PyExc_TypeError, "rotation_error_into(target, rotation, max_norm, scale, out)");
-    return nullptr;
-  }
-  PyArrayObject *target = float_array(args[0], 3, "target"), *rotation = target ? float_array(args[1], 3, "rotation") : nullptr;
-  PyArrayObject* out = rotation ? float_array(args[4], 0, "out", true) : nullptr;
-  double max_norm, scale;
-  if (!out || !scalars(args, max_norm, scale)) return nullptr;
-  const Eigen::Matrix3d difference = matrix3(target) * matrix3(rotation).transpose();
-  return write_clamped(pinocchio::log3(difference), max_norm, scale, out);
+  Arguments a;
+  if (!parse(args, nargs, 3, "rotation_error_into(target, rotation, max_norm, scale, out)", "rotation", a)) return nullptr;
+  const Eigen::Matrix3d difference = matrix3(a.target) * matrix3(a.current).transpose();
+  return write_clamped(pinocchio::log3(difference), a.max_norm, a.scale, a.out);
 }
 
 PyMethodDef methods[] = {
