@@ -5,7 +5,8 @@ The package list in ``pyproject.toml`` is checked against the folders (setuptool
 cannot map ``services/`` to ``seiko.services``, so the packages are listed by hand). The
 integration test builds the wheel, installs it into a fresh virtual environment next to the
 ``adapters`` distribution from the package index, and runs ``seiko --help`` there (the wheel
-compiles the extension ``seiko._linearization``, which must import from the installed package).
+compiles the extensions ``seiko._linearization``, ``_feasibility``, ``_pose_error`` and ``_qp_layout``, which
+must import from the installed package).
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ def test_every_folder_of_the_three_parts_is_a_listed_package():
 # Run in the fresh environment: where everything comes from.
 PROBE = r"""
 import hashlib, base64, importlib.metadata as metadata, importlib.util, json, sys, traceback
-import seiko, seiko.adapters.can.zenoh_bus, seiko.services.cli, seiko.linearization, seiko._linearization
+import seiko, seiko.adapters.can.zenoh_bus, seiko.services.cli, seiko.linearization
+import seiko._linearization, seiko._feasibility, seiko._pose_error, seiko._qp_layout
 
 def changed_files(dist):
     # The files of `dist` whose content differs from its RECORD (what another wheel overwrote).
@@ -67,7 +69,7 @@ print(json.dumps({
     "seiko": seiko.__file__,
     "seiko.services": seiko.services.cli.__file__,
     "seiko.adapters": seiko.adapters.can.zenoh_bus.__file__,
-    "seiko._linearization": seiko._linearization.__file__,
+    **{m.__name__: m.__file__ for m in (seiko._linearization, seiko._feasibility, seiko._pose_error, seiko._qp_layout)},
     "adapters": importlib.util.find_spec("adapters").origin,
     "adapters_record": str(theirs.locate_file("adapters/__init__.py")),
     "adapters_version": theirs.version,
@@ -144,7 +146,8 @@ def test_the_wheel_installs_beside_the_adapters_distribution_and_runs(tmp_path: 
     probe = run(python, "-c", PROBE, cwd=tmp_path, env=env)
     assert probe.returncode == 0, probe.stderr
     found = json.loads(probe.stdout)
-    for name in ("seiko", "seiko.services", "seiko.adapters", "seiko._linearization"):
+    kernels = ("seiko._linearization", "seiko._feasibility", "seiko._pose_error", "seiko._qp_layout")
+    for name in ("seiko", "seiko.services", "seiko.adapters", *kernels):
         assert Path(found[name]).is_relative_to(site_packages / "seiko"), (name, found[name])
     name, version = wheel.name.split("-")[:2]
     assert found["our_top_level"] == ["seiko", f"{name}-{version}.dist-info"]
