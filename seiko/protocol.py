@@ -263,8 +263,9 @@ QUATERNION_TOLERANCE = 1e-3
 
 
 def _norm(vector: np.ndarray) -> float:
-    """The Euclidean norm, without overflow: a corrupted 1e200 is absurd, not a RuntimeWarning."""
-    return math.hypot(*vector)
+    """The Euclidean norm, without overflow: a corrupted 1e200 is absurd, not a RuntimeWarning.
+    (Of floats: unpacking an array gives numpy scalars, four times slower here.)"""
+    return math.hypot(*(vector.tolist() if type(vector) is np.ndarray else vector))
 
 
 @wire_struct

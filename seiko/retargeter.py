@@ -585,10 +585,22 @@ def _quaternion(rotation: np.ndarray) -> np.ndarray:
 
 
 def _is_rotation(rotation: np.ndarray) -> bool:
-    return (
-        rotation.shape == (3, 3) and bool(np.all(np.isfinite(rotation)))
-        and bool(np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6)) and np.linalg.det(rotation) > 0.0
-    )
+    """Finite, ``R Rᵀ = I`` as ``np.allclose(R Rᵀ, I, atol=1e-6)`` has it (1.1e-5 on the diagonal,
+    1e-6 off it) and ``det R > 0``: in floats, since every pose command passes here (numpy's
+    allclose and det took ~50 µs of a command tick per effector)."""
+    if rotation.shape != (3, 3):
+        return False
+    rows = rotation.tolist()
+    if not all(math.isfinite(value) for row in rows for value in row):
+        return False
+    (a, b, c), (d, e, f), (g, h, i) = rows
+    for diagonal in (a * a + b * b + c * c, d * d + e * e + f * f, g * g + h * h + i * i):
+        if not abs(diagonal - 1.0) <= 1.1e-5:
+            return False
+    for off in (a * d + b * e + c * f, a * g + b * h + c * i, d * g + e * h + f * i):
+        if not abs(off) <= 1e-6:
+            return False
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
 
 
 def _with_mode(params: PoseFilterParams, relative: bool) -> PoseFilterParams:

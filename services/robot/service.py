@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import threading
 import time
 from collections import deque
@@ -36,6 +37,7 @@ import zenoh
 
 from seiko.contact import ContactPhase
 from seiko.feasibility import FeasibilityChecker, WorstMargins
+from seiko.filters import quaternion
 from seiko.preset import Preset, load_preset
 from seiko.protocol import (
     MAX_APPLIED,
@@ -621,7 +623,9 @@ class RobotService:
         for command in message.commands:
             if command.mode is PoseMode.NONE:
                 continue
-            rotation = pin.Quaternion(command.orientation / np.linalg.norm(command.orientation)).toRotationMatrix()
+            x, y, z, w = command.orientation.tolist()  # a unit quaternion within tolerance: validated
+            norm = math.hypot(x, y, z, w)
+            rotation = quaternion.to_matrix((x / norm, y / norm, z / norm, w / norm))
             reason = self.retargeter.set_pose_target(
                 command.name, command.position, rotation,
                 relative=command.mode is PoseMode.RELATIVE, clutch=command.clutch,

@@ -136,6 +136,24 @@ def test_absurd_base_wrenches_are_refused(talos):
     assert np.all(talos.base_wrench_command == 0.0)
 
 
+def test_an_orientation_that_is_not_a_rotation_is_refused(talos):
+    position, rotation = talos.effector_pose("left_hand")
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.3), -np.sin(0.3)], [0.0, np.sin(0.3), np.cos(0.3)]])
+    within = rotation @ tilt + 2e-7  # R Rᵀ off I by at most 2·2e-7·√3 < 1e-6: still a rotation
+    assert talos.set_pose_target("left_hand", position, within) is None
+    before = talos.commands["left_hand"]
+    for bad in (
+        -rotation,  # a rotation and a reflection: det -1
+        rotation[:, [1, 0, 2]],  # two axes swapped: det -1
+        rotation * 1.001,  # not unit
+        rotation + 1e-4,  # not orthogonal
+        np.where(np.eye(3) > 0, np.nan, rotation),
+        np.eye(4),
+    ):
+        assert "not a rotation" in talos.set_pose_target("left_hand", position, bad)
+        assert talos.commands["left_hand"] is before  # nothing stored
+
+
 def test_a_pose_command_for_a_contact_is_refused_and_never_acts_later(step_checked):
     """Go2: a +10 cm target sent while the foot is a contact must not lift it by itself once
     the contact is released (it used to be stored and executed: 9.8 cm)."""
