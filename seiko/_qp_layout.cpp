@@ -67,32 +67,30 @@ PyObject* assemble_into(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
                     "box_upper, P, c, x_lower, x_upper)");
     return nullptr;
   }
-  PyArrayObject* P_dense = checked(args[0], NPY_DOUBLE, 2, -1, -1, "P_dense");
-  if (!P_dense) return nullptr;
+  // Each check in turn: a failed one returns with its error set, the sizes it gives check the next.
+  PyArrayObject *P_dense, *A, *w, *b, *diagonal, *dw, *db, *box, *lo, *hi, *P, *c, *x_lower, *x_upper;
+  if (!(P_dense = checked(args[0], NPY_DOUBLE, 2, -1, -1, "P_dense"))) return nullptr;
   const npy_intp n = PyArray_DIM(P_dense, 0);
-  PyArrayObject* A = checked(args[1], NPY_DOUBLE, 2, -1, n, "A");
-  if (!A) return nullptr;
-  const npy_intp m = PyArray_DIM(A, 0);
-  PyArrayObject* w = checked(args[2], NPY_DOUBLE, 1, m, -1, "w");
-  PyArrayObject* b = w ? checked(args[3], NPY_DOUBLE, 1, m, -1, "b") : nullptr;
-  PyArrayObject* diagonal = b ? checked(args[4], NPY_INT64, 1, -1, -1, "diagonal") : nullptr;
-  if (!diagonal) return nullptr;
-  const npy_intp k = PyArray_DIM(diagonal, 0);
-  PyArrayObject* dw = checked(args[5], NPY_DOUBLE, 1, k, -1, "diagonal_weights");
-  PyArrayObject* db = dw ? checked(args[6], NPY_DOUBLE, 1, k, -1, "diagonal_targets") : nullptr;
-  PyArrayObject* box = db ? checked(args[7], NPY_INT64, 1, -1, -1, "box") : nullptr;
-  if (!box) return nullptr;
-  const npy_intp kb = PyArray_DIM(box, 0);
-  PyArrayObject* lo = checked(args[8], NPY_DOUBLE, 1, kb, -1, "box_lower");
-  PyArrayObject* hi = lo ? checked(args[9], NPY_DOUBLE, 1, kb, -1, "box_upper") : nullptr;
-  PyArrayObject* P = hi ? checked(args[10], NPY_DOUBLE, 2, n, n, "P") : nullptr;
-  PyArrayObject* c = P ? checked(args[11], NPY_DOUBLE, 1, n, -1, "c") : nullptr;
-  PyArrayObject* x_lower = c ? checked(args[12], NPY_DOUBLE, 1, n, -1, "x_lower") : nullptr;
-  PyArrayObject* x_upper = x_lower ? checked(args[13], NPY_DOUBLE, 1, n, -1, "x_upper") : nullptr;
-  if (!x_upper || PyArray_DIM(P_dense, 1) != n) {
-    if (x_upper) PyErr_SetString(PyExc_ValueError, "P_dense: expected a square matrix");
+  if (PyArray_DIM(P_dense, 1) != n) {
+    PyErr_SetString(PyExc_ValueError, "P_dense: expected a square matrix");
     return nullptr;
   }
+  if (!(A = checked(args[1], NPY_DOUBLE, 2, -1, n, "A"))) return nullptr;
+  const npy_intp m = PyArray_DIM(A, 0);
+  if (!(w = checked(args[2], NPY_DOUBLE, 1, m, -1, "w")) || !(b = checked(args[3], NPY_DOUBLE, 1, m, -1, "b")) ||
+      !(diagonal = checked(args[4], NPY_INT64, 1, -1, -1, "diagonal")))
+    return nullptr;
+  const npy_intp k = PyArray_DIM(diagonal, 0);
+  if (!(dw = checked(args[5], NPY_DOUBLE, 1, k, -1, "diagonal_weights")) ||
+      !(db = checked(args[6], NPY_DOUBLE, 1, k, -1, "diagonal_targets")) ||
+      !(box = checked(args[7], NPY_INT64, 1, -1, -1, "box")))
+    return nullptr;
+  const npy_intp kb = PyArray_DIM(box, 0);
+  if (!(lo = checked(args[8], NPY_DOUBLE, 1, kb, -1, "box_lower")) ||
+      !(hi = checked(args[9], NPY_DOUBLE, 1, kb, -1, "box_upper")) || !(P = checked(args[10], NPY_DOUBLE, 2, n, n, "P")) ||
+      !(c = checked(args[11], NPY_DOUBLE, 1, n, -1, "c")) || !(x_lower = checked(args[12], NPY_DOUBLE, 1, n, -1, "x_lower")) ||
+      !(x_upper = checked(args[13], NPY_DOUBLE, 1, n, -1, "x_upper")))
+    return nullptr;
   const npy_int64 *d = indices(diagonal), *bx = indices(box);
   if (!in_range(d, k, n) || !in_range(bx, kb, n)) return nullptr;
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from seiko.filters import quaternion
 from seiko.offline import RunLog, StepLog, start_retargeter
 from seiko.preset import Preset, PresetError, load_preset
 from seiko.protocol import EffectorCommand, PoseMode, WrenchFrame
@@ -123,7 +124,7 @@ class _Replayer:
         for command in commands:
             if command.mode is PoseMode.NONE:
                 continue
-            rotation = pin.Quaternion(command.orientation / np.linalg.norm(command.orientation)).toRotationMatrix()
+            rotation = quaternion.to_matrix(quaternion.normalized(command.orientation.tolist()))
             relative = command.mode is PoseMode.RELATIVE
             reason = self.retargeter.set_pose_target(command.name, command.position, rotation, relative=relative, clutch=command.clutch)
             if reason:

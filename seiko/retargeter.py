@@ -511,7 +511,8 @@ class Retargeter:
             contact_frame = effector.target_rotation if effector.is_plane else effector.contact_rotation
             effectors.append(EffectorReference(
                 name, self.switching.phase(name), wrench, effector.target_position.copy(),
-                _quaternion(effector.target_rotation), _quaternion(contact_frame),
+                # In floats (bit-identical to pin.Quaternion(R).coeffs(), a third of its cost): eight per reference.
+                np.array(quaternion.from_array(effector.target_rotation)), np.array(quaternion.from_array(contact_frame)),
             ))
         return Reference(
             header or Header(Kind.REFERENCE, 0, self.time, "", 0), command_seq, command_stamp,
@@ -578,12 +579,6 @@ def initial_configuration(robot: Robot, preset: Preset, joint_positions: np.ndar
     return q
 
 
-def _quaternion(rotation: np.ndarray) -> np.ndarray:
-    """The unit quaternion (xyzw) of a rotation matrix, as ``pin.Quaternion(R).coeffs()`` gives it
-    to the last bit: in floats, a third of its cost (eight per reference, every tick)."""
-    return np.array(quaternion.from_matrix(rotation.tolist()))
-
-
 def _is_rotation(rotation: np.ndarray) -> bool:
     """Finite, ``R Rᵀ = I`` as ``np.allclose(R Rᵀ, I, atol=1e-6)`` has it (1.1e-5 on the diagonal,
     1e-6 off it) and ``det R > 0``: in floats, since every pose command passes here (numpy's
@@ -612,5 +607,4 @@ def _with_mode(params: PoseFilterParams, relative: bool) -> PoseFilterParams:
 def rotation_from_wxyz(wxyz) -> np.ndarray:
     """Rotation matrix of a unit quaternion given as ``[w, x, y, z]``."""
     w, x, y, z = (float(c) for c in wxyz)
-    norm = math.sqrt(w * w + x * x + y * y + z * z)
-    return pin.Quaternion(w / norm, x / norm, y / norm, z / norm).toRotationMatrix()
+    return quaternion.to_matrix(quaternion.normalized((x, y, z, w)))

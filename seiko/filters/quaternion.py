@@ -63,6 +63,13 @@ def from_array(rotation: np.ndarray) -> Quaternion:
     return from_matrix(np.asarray(rotation, dtype=float).tolist())
 
 
+def normalized(q: Sequence[float]) -> Quaternion:
+    """``q / |q|`` for a quaternion ``(x, y, z, w)`` of any norm but zero (e.g. a received one)."""
+    x, y, z, w = q
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    return (x / norm, y / norm, z / norm, w / norm)
+
+
 def to_matrix(q: Quaternion) -> np.ndarray:
     """The rotation matrix of a unit quaternion, as a new (3, 3) array (Eigen's formula)."""
     x, y, z, w = q

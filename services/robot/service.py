@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import threading
 import time
 from collections import deque
@@ -623,9 +622,7 @@ class RobotService:
         for command in message.commands:
             if command.mode is PoseMode.NONE:
                 continue
-            x, y, z, w = command.orientation.tolist()  # a unit quaternion within tolerance: validated
-            norm = math.hypot(x, y, z, w)
-            rotation = quaternion.to_matrix((x / norm, y / norm, z / norm, w / norm))
+            rotation = quaternion.to_matrix(quaternion.normalized(command.orientation.tolist()))
             reason = self.retargeter.set_pose_target(
                 command.name, command.position, rotation,
                 relative=command.mode is PoseMode.RELATIVE, clutch=command.clutch,
