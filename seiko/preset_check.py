@@ -251,6 +251,12 @@ def _standing(report: PresetReport, preset: Preset, robot: Robot) -> None:
             f"the default contacts' minimum normal forces add up to {least:.1f} N, more than the robot's "
             f"weight ({weight:.1f} N): on flat ground they cannot all be met"
         )
+    if robot.floating_base and preset.external_wrench.max_force < 2.0 * weight:
+        # A foot's sensor reads the whole weight in single support, more at a touchdown.
+        report.warnings.append(
+            f"external_wrench.max_force ({preset.external_wrench.max_force:.0f} N) is below twice the robot's "
+            f"weight ({weight:.0f} N): a foot's force sensor in single support would be refused as absurd"
+        )
     retargeter = Retargeter(preset, robot=robot)
     add = report.summary.append
     on = ", ".join(e.name for e in enabled) or "no contacts"

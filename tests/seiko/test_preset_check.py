@@ -102,6 +102,13 @@ def test_a_default_posture_outside_the_limits_is_warned_about():
                             "[-1.000, 1.000]") for w in warnings), warnings
 
 
+def test_a_wrench_bound_below_what_a_foot_carries_in_single_support_is_warned_about():
+    text = BARE_SOLO12 + "[external_wrench]\nmax_force = 40.0\n"  # Solo12 weighs 25 N
+    warnings = check_preset(parse_preset(text)).warnings
+    assert any(w.startswith("external_wrench.max_force (40 N) is below twice the robot's weight (25 N)") for w in warnings), warnings
+    assert not any("max_force" in w for w in check_preset(parse_preset(BARE_SOLO12)).warnings)
+
+
 def test_continuous_joints_locked_automatically_are_warned_about():
     text = ('name = "tiago"\n[model]\nurdf = "package://example-robot-data/robots/tiago_description/robots/tiago_no_hand.urdf"\n'
             'base = "fixed"\n[effectors.hand]\nframe = "arm_tool_link"\ncontact = "point"\n')

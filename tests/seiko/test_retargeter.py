@@ -136,6 +136,15 @@ def test_absurd_base_wrenches_are_refused(talos):
     assert np.all(talos.base_wrench_command == 0.0)
 
 
+def test_a_foot_carrying_the_robot_at_a_touchdown_is_a_measurement_not_a_fault(talos):
+    weight = talos.seiko.mass * 9.81
+    landing = np.array([0.0, 0.0, 2.0 * weight, 0.0, 0.1 * 2.0 * weight, 0.0])  # twice the weight, CoP at the toe
+    assert talos.set_external_wrench("left_foot", landing) is None
+    assert np.array_equal(talos.external_wrenches["left_foot"], landing)
+    assert "beyond" in talos.set_external_wrench("left_foot", np.array([0.0, 0.0, 4.0 * weight, 0.0, 0.0, 0.0]))
+    assert not talos.external_wrenches["left_foot"].any()
+
+
 def test_an_orientation_that_is_not_a_rotation_is_refused(talos):
     position, rotation = talos.effector_pose("left_hand")
     tilt = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.3), -np.sin(0.3)], [0.0, np.sin(0.3), np.cos(0.3)]])
