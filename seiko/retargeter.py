@@ -46,12 +46,24 @@ from seiko.seiko_qp import SeikoQP, StepTimings
 from seiko.solvers import DEFAULT_SOLVER, QPSolver
 from seiko.static_id import solve_static_id
 from seiko.touchdown import Touchdown, detect
+from seiko.wire import all_finite
 
 log = logging.getLogger(__name__)
 
 # "No velocity command" and "no offset", shared: the 2 ms loop allocates none.
 _STILL = (ZERO, ZERO)
 _NO_OFFSET = (ZERO, IDENTITY)
+
+
+def _nonzero(v: np.ndarray) -> bool:
+    """Whether a short vector has a nonzero (or NaN) component: numpy's ``any()`` as floats,
+    2.8 against 0.2 µs on six numbers, and the 2 ms loop asks it of every free effector."""
+    return any(v.tolist())
+
+
+def _finite_pose(position: np.ndarray, rotation: np.ndarray) -> bool:
+    """Whether a target pose is finite numbers (a sum of floats: NaN and ±inf propagate)."""
+    return math.isfinite(sum(position.tolist()) + sum(rotation.ravel().tolist()))
 
 
 @dataclass
@@ -204,7 +216,7 @@ class Retargeter:
         if self.seiko.effectors[name].enabled:
             return f"{name} is a contact ({self.phase(name).value}): break the contact before moving it"
         position = np.asarray(position, dtype=float)
-        if position.shape != (3,) or not np.all(np.isfinite(position)):
+        if position.shape != (3,) or not all_finite(position):
             return f"{name}: a position is 3 finite numbers"
         if rotation is not None and not _is_rotation(np.asarray(rotation, dtype=float)):
             return f"{name}: the orientation is not a rotation"
@@ -222,7 +234,7 @@ class Retargeter:
         self._check_effector(name)
         linear = np.array(linear, dtype=float)
         angular = np.zeros(3) if angular is None else np.array(angular, dtype=float)
-        if linear.shape != (3,) or angular.shape != (3,) or not (np.all(np.isfinite(linear)) and np.all(np.isfinite(angular))):
+        if linear.shape != (3,) or angular.shape != (3,) or not (all_finite(linear) and all_finite(angular)):
             return f"{name}: a velocity command is 3 + 3 finite numbers"
         self.velocity_commands[name] = (linear, angular)
         return None
@@ -319,7 +331,7 @@ class Retargeter:
         either part is non-zero, and the push-mode normal force rate when non-zero; returns the
         reasons of those refused."""
         reasons = []
-        if np.any(linear) or np.any(angular):
+        if _nonzero(np.asarray(linear, dtype=float)) or _nonzero(np.asarray(angular, dtype=float)):
             reasons.append(self.set_velocity_command(name, linear, angular))
         if normal_force_rate:
             reasons.append(self.set_normal_force_velocity(name, normal_force_rate))
@@ -357,7 +369,7 @@ class Retargeter:
             command = self.commands[name]
             v_lin, v_ang = self.velocity_commands[name]
             touchdown = self._touchdown(name, center_p, center_R, events)
-            if self.admittance_enabled and self.external_wrenches[name].any():
+            if self.admittance_enabled and _nonzero(self.external_wrenches[name]):
                 a_lin, a_ang = admittance_velocity(self.external_wrenches[name], effector.spec.admittance_params)
                 if touchdown is not None:
                     a_lin = touchdown.tangential(a_lin)
@@ -377,7 +389,7 @@ class Retargeter:
             if touchdown is not None:
                 effector.target_position = touchdown.clamp(effector.target_position)
             self.velocity_commands[name] = _STILL
-            if not math.isfinite(effector.target_position.sum() + effector.target_rotation.sum()):  # NaN and ±inf propagate
+            if not _finite_pose(effector.target_position, effector.target_rotation):
                 # Cannot happen with validated inputs; if it does, it must not reach the QP.
                 flt.reset(center_p, center_R)
                 effector.target_position, effector.target_rotation = center_p, center_R
@@ -437,7 +449,7 @@ class Retargeter:
             events.append(f"{name}: off the surface")
         spec = self.seiko.effectors[name].spec
         wrench = self.external_wrenches[name]
-        if spec.touchdown_threshold <= 0.0 or not wrench.any():
+        if spec.touchdown_threshold <= 0.0 or not _nonzero(wrench):
             return None
         normal = np.asarray(spec.normal, dtype=float) if spec.normal is not None else rotation[:, 2]
         touchdown = detect(wrench, normal / np.linalg.norm(normal), spec.touchdown_threshold, position)
@@ -450,7 +462,7 @@ class Retargeter:
         """Move the base wrench of the next steps toward the command, at the preset's rates
         (scaled by the fade-in, which scales the contacts' wrench rates that must follow)."""
         difference = self.base_wrench_command - self.seiko.base_wrench
-        if not difference.any():
+        if not _nonzero(difference):
             return
         spec = self.preset.external_wrench
         step = np.array([spec.force_rate] * 3 + [spec.torque_rate] * 3) * (dt * self.fade_ratio)
@@ -471,7 +483,7 @@ class Retargeter:
         feasibility boundary does not wind it up.
         """
         offset = self.offsets[name]
-        moving = v_lin.any() or v_ang.any()
+        moving = _nonzero(v_lin) or _nonzero(v_ang)
         if offset is _NO_OFFSET and not moving:
             return command.position, command.rotation
         offset_p, offset_R = offset

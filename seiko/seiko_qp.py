@@ -22,6 +22,7 @@ the same blocks.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -391,8 +392,10 @@ class SeikoQP:
 
     def state_is_finite(self) -> bool:
         """Whether q, v, τ and every contact wrench are finite numbers."""
-        arrays = [self.q, self.v, self.tau, self.base_wrench, *(c.wrench for c in self.contacts)]
-        return bool(np.isfinite(np.concatenate(arrays)).all())
+        contacts = self._layout.variables.contacts if self._layout is not None else self.contacts
+        # A sum of squares: NaN and ±inf propagate (an overflow, beyond 1e154, errs safe).
+        state = np.concatenate([self.q, self.v, self.tau, self.base_wrench, *(c.wrench for c in contacts)])
+        return math.isfinite(state @ state)
 
     def hold(self) -> None:
         """Stop: zero velocity, the state (q, λ, τ) unchanged."""

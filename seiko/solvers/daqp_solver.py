@@ -14,6 +14,8 @@ Talos' 46 variables with two plane feet): measured side by side, that takes the 
 
 from __future__ import annotations
 
+import math
+
 import daqp
 import numpy as np
 
@@ -54,16 +56,15 @@ class DaqpSolver:
             problem.check_shapes()
             # Stacked buffers, reused while the structure is unchanged (no per-step allocation).
             self._rows = np.empty((m_eq + m_in, n))
-            self._upper = np.empty(n + m_eq + m_in)
-            self._lower = np.empty(n + m_eq + m_in)
-        rows, upper, lower = self._rows, self._upper, self._lower
+            self._limits = np.empty((2, n + m_eq + m_in))  # upper, lower
+        rows, limits = self._rows, self._limits
+        upper, lower = limits
         rows[:m_eq] = problem.A
         rows[m_eq:] = problem.G
         upper[:n], upper[n : n + m_eq], upper[n + m_eq :] = problem.x_upper, problem.b, problem.g_upper
         lower[:n], lower[n : n + m_eq], lower[n + m_eq :] = problem.x_lower, problem.b, problem.g_lower
         # ±inf to DAQP's ±1e30, by ufuncs in place (np.clip's wrapper costs more than the work).
-        for side in (upper, lower):
-            np.minimum(np.maximum(side, -_INF, out=side), _INF, out=side)
+        np.minimum(np.maximum(limits, -_INF, out=limits), _INF, out=limits)
         H = np.ascontiguousarray(problem.P)
         f = np.ascontiguousarray(problem.c)
         # DAQP's update reads A's first row: a problem without rows (a fixed base in plain IK)
@@ -91,7 +92,7 @@ class DaqpSolver:
             # A failed solve leaves a useless working set: start the next one cold.
             self.reset()
         x = np.asarray(x)
-        if status is QPStatus.SOLVED and not np.isfinite(x).all():
+        if status is QPStatus.SOLVED and not math.isfinite(x @ x):  # NaN and ±inf propagate (overflow errs safe)
             status = QPStatus.NUMERICS
         lam = np.asarray(info["lam"])
         return QPSolution(
