@@ -31,11 +31,16 @@ def hand_command(position, orientation) -> EffectorCommand:
     return EffectorCommand("left_hand", PoseMode.ABSOLUTE, False, np.asarray(position, float), np.asarray(orientation, float))
 
 
-def stream(client, commands, seconds: float, rate: float = 100.0) -> None:
-    end = time.monotonic() + seconds
+def stream_until(client, commands, done, timeout: float, rate: float = 100.0) -> bool:
+    """Send ``commands`` at ``rate``, as an operator streams them, until ``done()`` (True) or
+    ``timeout`` seconds (False)."""
+    end = time.monotonic() + timeout
     while time.monotonic() < end:
         client.send_effectors(commands)
+        if done():
+            return True
         time.sleep(1.0 / rate)
+    return False
 
 
 def hand(reference):
@@ -55,11 +60,24 @@ def test_references_follow_commands_and_every_one_is_feasible(stack):
     )
     start = status.effector("left_hand")
     target = start.position + np.array([0.10, 0.0, 0.10])
-    stream(client, [hand_command(target, start.orientation)], seconds=6.0)
+
+    def arrived() -> bool:
+        # The robot's hand went to the command, the filtered target in the references reached it,
+        # and the robot has stopped there (no joint moved 0.1 mrad over its last 50 references).
+        status, references = client.latest_status(), recorder.snapshot()
+        if status is None or len(references) < 50:
+            return False
+        latest, earlier = references[-1][1], references[-50][1]
+        return (
+            np.linalg.norm(hand(latest).target_position - target) < 1e-3
+            and np.linalg.norm(status.effector("left_hand").position - target) < 0.01
+            and np.max(np.abs(latest.joint_positions_ahead - earlier.joint_positions_ahead)) < 1e-4
+        )
+
+    # The filters take the hand there in about a second at 500 Hz: as long as this machine needs.
+    assert stream_until(client, [hand_command(target, start.orientation)], arrived, timeout=60.0)
     status = client.latest_status()
     assert status.state == "running" and status.lease_holder == "alice"
-    # The robot's hand went to the command; the filtered target in the references reached it.
-    assert np.linalg.norm(status.effector("left_hand").position - target) < 0.01
     references = recorder.snapshot()
     # The robot streamed through the whole run, at whatever rate this machine let it tick, and
     # most of it arrived: the reference key drops rather than blocks (a late reference is
