@@ -381,11 +381,11 @@ class SeikoQP:
         layout, lin = self._layout, self._lin
         if layout is None or lin is None or self._x.shape[0] != layout.variables.n:
             return  # nothing solved since the contact set changed
-        x = self._x * scale
+        x = self._x * scale if scale != 1.0 else self._x
         self.v = x[: self.nv].copy()
         self.q = pin.integrate(self.model, self.q, dt * self.v)
         joints = self.q[self.robot.nq_base :]
-        joints[:] = np.minimum(np.maximum(joints, self.q_lower), self.q_upper)
+        np.minimum(np.maximum(joints, self.q_lower, out=joints), self.q_upper, out=joints)
         for contact, columns in zip(layout.variables.contacts, layout.variables.slices):
             contact.wrench += dt * x[columns]
         self.tau = lin.r0_joint + dt * (lin.E_joint @ x)

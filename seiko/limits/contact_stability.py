@@ -8,6 +8,10 @@ the contact-switching state machine moves (the floor ratchets up while a contact
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from seiko.contact import EffectorState
 from seiko.limits.limit import Inequality
 from seiko.linearization import Linearization, Variables
@@ -26,11 +30,12 @@ class ContactStability(Inequality):
 
     def bounds(self, lin: Linearization, lower, upper) -> None:
         contact = self.contact
-        current = contact.stability_matrix @ contact.wrench
-        lower[:] = -current
-        upper[:] = float("inf")
-        lower[0] += contact.normal_force_min
-        upper[0] = contact.normal_force_max - current[0]
+        # lower = −M λ in place, then its first (normal force) row moved into [f_min, f_max].
+        np.negative(np.matmul(contact.stability_matrix, contact.wrench, out=lower), out=lower)
+        upper.fill(math.inf)
+        normal = lower[0]
+        upper[0] = contact.normal_force_max + normal
+        lower[0] = normal + contact.normal_force_min
 
     def names(self, variables: Variables) -> list[str]:
         return [f"{self.contact.name}/{row}" for row in self.contact.row_names]

@@ -131,10 +131,10 @@ def test_huge_wrenches_are_rejected_and_never_disable_the_robot(stack):
     recorder = stack.recorder()
     session = alice.session
     for i in range(30):
-        wrench = np.full(6, 1e308 if i % 2 else 5e3)  # absurd, and beyond the preset's 1000 N
+        wrench = np.full(6, 1e308 if i % 2 else 5e3)  # absurd, and beyond the preset's 2700 N
         session.put(stack.keys.wrench("left_hand"), Wrench(raw_header(Kind.WRENCH, "sensor", i + 1), WrenchFrame.WORLD, wrench).encode())
         time.sleep(0.005)
-    assert rejected(alice, "wrench component above", "wrench beyond 1000 N")
+    assert rejected(alice, "wrench component above", "wrench beyond 2700 N")
     assert_moves_the_hand(stack, alice)
     assert alice.latest_status().state in ("running", "frozen")
     assert_references_sound(recorder.snapshot())
