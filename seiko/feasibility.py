@@ -24,6 +24,7 @@ verdict, the tolerances and the messages are here.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -155,10 +156,10 @@ class FeasibilityChecker:
         the base origin) that the reference balances, if any."""
         robot, tol = self.robot, self.tolerances
         violations: list[str] = []
-        if q.shape != (robot.nq,) or tau.shape != (robot.nj,) or not (np.isfinite(q).all() and np.isfinite(tau).all()):
+        if q.shape != (robot.nq,) or tau.shape != (robot.nj,) or not math.isfinite(q @ q + tau @ tau):  # NaN, ±inf propagate
             return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed q or tau"])
         external = _NO_WRENCH
-        if base_wrench is not None and robot.floating_base and base_wrench.any():
+        if base_wrench is not None and robot.floating_base and any(np.ravel(base_wrench).tolist()):
             if base_wrench.shape != (6,) or not np.all(np.isfinite(base_wrench)):
                 return FeasibilityReport(False, np.inf, np.inf, np.inf, -np.inf, [], ["malformed base wrench"])
             external = np.asarray(base_wrench, dtype=float)

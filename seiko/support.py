@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,12 +36,18 @@ class SupportPolygon:
     vertices: np.ndarray  # k x 2
     A: np.ndarray  # k x 2, unit outward normals of the edges (vertex i to i + 1)
     b: np.ndarray  # k
+    _edges: tuple = field(init=False, repr=False, compare=False)  # (b_i, a_ix, a_iy) as floats
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_edges", tuple((b, ax, ay) for b, (ax, ay) in zip(self.b.tolist(), self.A.tolist())))
 
     def margin(self, point: np.ndarray) -> float:
         """Signed distance (m) from ``point`` (x, y) to the nearest edge; positive inside."""
-        if not len(self.b):
+        if not self._edges:
             return -math.inf
-        return float(np.min(self.b - self.A @ point[:2]))
+        # In floats: the feasibility check asks it every tick, of a polygon of a few edges.
+        x, y = float(point[0]), float(point[1])
+        return min(b - (ax * x + ay * y) for b, ax, ay in self._edges)
 
     def inradius(self) -> float:
         """The largest margin any point can have (m): the radius of the largest inscribed disc.
