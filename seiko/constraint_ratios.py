@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from seiko.contact import pyramid_friction
@@ -25,11 +27,9 @@ def constraint_ratios(seiko: SeikoQP) -> dict[str, float]:
     half_range = 0.5 * (seiko.q_upper - seiko.q_lower)
     position = np.abs(joints - middle) / np.maximum(half_range, 1e-12)
     torque = np.abs(seiko.tau) / seiko.tau_max
-    ratios: dict[str, float] = {}
-    for i, name in enumerate(robot.joint_names):
-        ratios[f"pos_{name}"] = float(position[i])
-    for i, name in enumerate(robot.joint_names):
-        ratios[f"tau_{name}"] = float(torque[i])
+    position_keys, torque_keys = _joint_keys(tuple(robot.joint_names))
+    ratios = dict(zip(position_keys, position.tolist()))
+    ratios.update(zip(torque_keys, torque.tolist()))
     contacts = seiko.contacts
     total = sum(max(c.normal_force, 0.0) for c in contacts)
     for contact in contacts:
@@ -44,3 +44,9 @@ def constraint_ratios(seiko: SeikoQP) -> dict[str, float]:
             ratios[f"friction_y_{contact.name}"] = float(abs(fy) / (mu * fz))
         ratios[f"force_normal_{contact.name}"] = float(fz / total) if total > 1e-9 else 0.0
     return ratios
+
+
+@lru_cache(maxsize=8)
+def _joint_keys(joint_names: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The ratios' names of the joints, made once per robot (the status asks at 20 Hz)."""
+    return tuple(f"pos_{name}" for name in joint_names), tuple(f"tau_{name}" for name in joint_names)

@@ -22,12 +22,14 @@ SEIKO's state.
 from __future__ import annotations
 
 import argparse
+import heapq
 import logging
 import threading
 import time
 from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import TypeVar
 
 import numpy as np
@@ -644,8 +646,7 @@ class RobotService:
 
     def publish_status(self) -> None:
         retargeter = self.retargeter
-        ratios = retargeter.constraint_ratios()
-        top = sorted(ratios.items(), key=lambda item: -item[1])[:10]
+        top = heapq.nlargest(10, retargeter.constraint_ratios().items(), key=itemgetter(1))
         # Stamped before the lease is read: a grant answered (on Zenoh's query thread) before
         # this stamp shows in this status. An operator drops its lease when a status stamped
         # after the grant does not show it (LeaseKeeper), so the other order makes it flap.
@@ -659,11 +660,14 @@ class RobotService:
                 EffectorStatus(
                     name, retargeter.phase(name),
                     effector.normal_force if effector.enabled else 0.0,
-                    position, pin.Quaternion(rotation).coeffs(), holders.get(name, ""),
+                    position, np.array(quaternion.from_array(rotation)), holders.get(name, ""),
                 )
             )
         rejections = self.rejections.drain()
-        torque = np.abs(retargeter.seiko.tau) / retargeter.seiko.tau_max
+        seiko = retargeter.seiko
+        # Largest magnitudes in floats: np.max's wrapper costs more than a few dozen numbers.
+        residual = max(map(abs, seiko.base_residual.tolist()), default=0.0)
+        torque = max(map(abs, (seiko.tau / seiko.tau_max).tolist()), default=0.0)
         status = Status(
             header,
             self.state,
@@ -673,8 +677,8 @@ class RobotService:
             self.loop.jitter_p99() * 1e6,
             self.step_times[-1] * 1e6 if self.step_times else 0.0,
             self.solve_times[-1] * 1e6 if self.solve_times else 0.0,
-            float(np.max(np.abs(retargeter.seiko.base_residual))) if retargeter.seiko.nb else 0.0,
-            float(np.max(torque)) if torque.size else 0.0,
+            residual,
+            torque,
             effectors,
             top,
             retargeter.active_constraints()[:16],
