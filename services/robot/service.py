@@ -80,6 +80,7 @@ log = logging.getLogger("seiko.robot")
 
 JOINT_RANGE_SLACK = 0.2  # rad beyond the URDF range a measured joint may be (encoder past a soft stop)
 INBOX_RING = 4096  # messages per operator key between two drains (0.25 ms apart): more is a flood
+LIVELINESS_QUEUE = 4096  # operators' token changes between two drains (none dropped: a lost DELETE would keep a lease)
 
 
 @dataclass
@@ -192,9 +193,14 @@ class RobotService:
         self._status_pub = zsession.declare_publisher(s, k.status, "status")
         self._info_queryable = s.declare_queryable(k.info, self._on_info)
         self._control_queryable = s.declare_queryable(k.control, self._on_control)
+        # Operators' tokens queue in Zenoh (no callback): a control request sorts what arrived
+        # before it first. As callbacks on Zenoh's threads, a request could be served before the
+        # token that came ahead of it on the wire (whichever got the GIL first), and an operator
+        # that had just connected was refused ("no live liveliness token") until its retry.
         self._liveliness_sub = s.liveliness().declare_subscriber(
-            k.alive_role("operator"), self._on_liveliness, history=True
+            k.alive_role("operator"), zenoh.handlers.FifoChannel(LIVELINESS_QUEUE), history=True
         )
+        self._liveliness_lock = threading.Lock()  # PUT and DELETE of a token applied in order
         self._token = s.liveliness().declare_token(k.alive("robot", config.robot_id))
 
     # --- callbacks (zenoh threads) ---------------------------------------------------------------
@@ -221,6 +227,7 @@ class RobotService:
                 query.reply(self.keys.control, reply.encode())
                 return
             header = request.header
+            self.sort_liveliness()
             if request.action is ControlAction.ACQUIRE:
                 decision = self.lease.acquire(
                     header.sender, header.lease, request.effectors, request.supervisor, request.supervisor_key
@@ -246,10 +253,15 @@ class RobotService:
             while (sample := subscriber.try_recv()) is not None:
                 sort(sample)
         self.inbox.flush()
+        self.sort_liveliness()
 
-    def _on_liveliness(self, sample: zenoh.Sample) -> None:
-        identity = str(sample.key_expr).rsplit("/", 1)[-1]
-        self.lease.liveliness(identity, sample.kind == zenoh.SampleKind.PUT)
+    def sort_liveliness(self) -> None:
+        """Operators' tokens that appeared or disappeared since the last call, in order, into the
+        lease (from the loop and from control requests: hence the lock)."""
+        with self._liveliness_lock:
+            while (sample := self._liveliness_sub.try_recv()) is not None:
+                identity = str(sample.key_expr).rsplit("/", 1)[-1]
+                self.lease.liveliness(identity, sample.kind == zenoh.SampleKind.PUT)
 
     # --- description ---------------------------------------------------------------------------
 

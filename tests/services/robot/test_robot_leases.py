@@ -19,11 +19,12 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+import harness
 from harness import Stack, rejected
 
 from seiko.contact import ContactPhase
 from seiko.preset import load_preset
-from seiko.protocol import ControlAction, ControlReply, ControlRequest, EffectorCommand, Kind, PoseMode, Status
+from seiko.protocol import ControlAction, ControlReply, ControlRequest, EffectorCommand, Header, Kind, PoseMode, Status
 from seiko.services.operator.client import OperatorClient
 
 pytestmark = pytest.mark.integration
@@ -275,3 +276,22 @@ def test_the_supervisor_takes_everything_and_both_hands_freeze(stack, tmp_path):
         assert stack.wait_until(lambda: moving(recorder, "left_hand"), 30.0)  # alice drives again
     stack.assert_feasible(recorder.snapshot(), TALOS)
     assert "preempted by supervisor carol" in stack.processes[0].log()
+
+
+def test_a_control_request_sees_the_liveliness_token_that_came_before_it(service):
+    """The demo's operator was refused its first acquire ("no live liveliness token") once in
+    most runs: its token and its request arrive in that order, but as two Zenoh callbacks they
+    were served in whichever order got the GIL. Tokens now queue (nothing applies them but a
+    drain: the loop's, or a control request's before it decides)."""
+    key = service.keys.alive("operator", "alice")
+    token = service.session.liveliness().declare_token(key)
+    assert harness.wait_until(lambda: any(r.ok for r in service.session.liveliness().get(key, timeout=1.0)), 10.0)
+    assert "alice" not in service.lease.alive  # the robot's session knows the token; queued, not applied
+    request = ControlRequest(Header(Kind.CONTROL_REQUEST, 1, time.time(), "alice", 0), ControlAction.ACQUIRE)
+
+    def granted() -> bool:
+        replies = [ControlReply.decode(r.ok.payload.to_bytes()) for r in service.session.get(service.keys.control, payload=request.encode(), timeout=2.0) if r.ok]
+        return bool(replies) and replies[0].granted
+
+    assert harness.wait_until(granted, 10.0)  # the request itself sorted the queued token
+    del token

@@ -21,7 +21,7 @@ def test_a_status_stamped_after_a_grant_shows_the_grant(service: RobotService):
     subscriber = service.session.declare_subscriber(service.keys.status, lambda s: received.append(Status.decode(s.payload.to_bytes())))
     token = service.session.liveliness().declare_token(service.keys.alive("operator", "alice"))
     lease, holders = service.lease, service.lease.holders
-    assert wait_until(lambda: "alice" in lease.alive, 10.0)
+    assert wait_until(lambda: service.sort_liveliness() or "alice" in lease.alive, 10.0)
     granted_at: list[float] = []
 
     def holders_then_a_grant() -> dict[str, str]:
