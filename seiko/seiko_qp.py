@@ -392,9 +392,8 @@ class SeikoQP:
 
     def state_is_finite(self) -> bool:
         """Whether q, v, τ and every contact wrench are finite numbers."""
-        contacts = self._layout.variables.contacts if self._layout is not None else self.contacts
         # A sum of squares: NaN and ±inf propagate (an overflow, beyond 1e154, errs safe).
-        state = np.concatenate([self.q, self.v, self.tau, self.base_wrench, *(c.wrench for c in contacts)])
+        state = np.concatenate([self.q, self.v, self.tau, self.base_wrench, *(c.wrench for c in self.contacts)])
         return math.isfinite(state @ state)
 
     def hold(self) -> None:

@@ -248,7 +248,8 @@ class RobotService:
             query.reply(self.keys.control, reply.encode())
 
     def collect(self) -> None:
-        """Sort what arrived on the operator and sensor keys (``seiko.services.robot.inbox``)."""
+        """Sort what arrived on the operator and sensor keys (``seiko.services.robot.inbox``) and
+        the operators' liveliness tokens."""
         for subscriber, sort in self._channels:
             while (sample := subscriber.try_recv()) is not None:
                 sort(sample)

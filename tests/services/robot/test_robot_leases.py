@@ -19,8 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
-import harness
-from harness import Stack, rejected
+from harness import Stack, rejected, wait_until
 
 from seiko.contact import ContactPhase
 from seiko.preset import load_preset
@@ -285,7 +284,7 @@ def test_a_control_request_sees_the_liveliness_token_that_came_before_it(service
     drain: the loop's, or a control request's before it decides)."""
     key = service.keys.alive("operator", "alice")
     token = service.session.liveliness().declare_token(key)
-    assert harness.wait_until(lambda: any(r.ok for r in service.session.liveliness().get(key, timeout=1.0)), 10.0)
+    assert wait_until(lambda: any(r.ok for r in service.session.liveliness().get(key, timeout=1.0)), 10.0)
     assert "alice" not in service.lease.alive  # the robot's session knows the token; queued, not applied
     request = ControlRequest(Header(Kind.CONTROL_REQUEST, 1, time.time(), "alice", 0), ControlAction.ACQUIRE)
 
@@ -293,5 +292,5 @@ def test_a_control_request_sees_the_liveliness_token_that_came_before_it(service
         replies = [ControlReply.decode(r.ok.payload.to_bytes()) for r in service.session.get(service.keys.control, payload=request.encode(), timeout=2.0) if r.ok]
         return bool(replies) and replies[0].granted
 
-    assert harness.wait_until(granted, 10.0)  # the request itself sorted the queued token
+    assert wait_until(granted, 10.0)  # the request itself sorted the queued token
     del token
