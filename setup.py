@@ -1,7 +1,7 @@
 """The compiled parts of seiko, C++ on Pinocchio's C++ API: ``seiko._linearization`` (the model
 terms of each SEIKO step), ``seiko._feasibility`` (the numbers of the feasibility check) and
-``seiko._pose_error`` (the pose errors of the QP's pose rows) and ``seiko._qp_layout`` (the
-stacking arithmetic of the QP).
+``seiko._pose_error`` (the pose errors of the QP's pose rows), ``seiko._qp_layout`` (the
+stacking arithmetic of the QP) and ``seiko._pose_command`` (a cycle of the pose command filter).
 
 Everything else is declared in pyproject.toml. Each extension compiles against the headers and
 libraries that the ``pin`` wheel ships under ``cmeel.prefix`` (Pinocchio, Boost.Python, eigenpy)
@@ -65,5 +65,6 @@ def kernel(name: str, link_pinocchio: bool = True) -> Extension:
 extensions = [
     kernel("_linearization"), kernel("_feasibility"),
     kernel("_pose_error", link_pinocchio=False), kernel("_qp_layout", link_pinocchio=False),
+    kernel("_pose_command", link_pinocchio=False),
 ]
 setup(ext_modules=extensions, options={"build_ext": {"parallel": 2}})

@@ -322,3 +322,35 @@ def test_outputs_are_new_arrays_that_cannot_change_the_filter():
         array[...] = 7.0
     for array, expected in zip(state(), before, strict=True):
         np.testing.assert_array_equal(array, expected)
+
+
+@pytest.mark.parametrize(
+    "argument, bad",
+    [(2, np.zeros(2)), (3, np.eye(4)), (4, [0.0, 0.0]), (7, np.zeros((3, 1))), (6, "fast")],
+)
+def test_a_malformed_input_raises_and_leaves_the_filter_as_it_was(argument, bad):
+    filt = make_filter()
+    args = [DT, True, P0 + 0.01 * EX, rz(0.1) @ R0, 0.1 * EY, ZERO, P0, R0]
+    for _ in range(20):
+        filt.update(*args)
+    before = (filt.anchor, filt.target, filt.value, filt.velocity)
+    args[argument] = bad
+    with pytest.raises((ValueError, TypeError)):
+        filt.update(*args)
+    after = (filt.anchor, filt.target, filt.value, filt.velocity)
+    for pose_before, pose_after in zip(before, after):
+        for part_before, part_after in zip(pose_before, pose_after):
+            np.testing.assert_array_equal(part_after, part_before)
+
+
+def test_update_accepts_any_real_array_like():
+    """Lists, integer arrays and strided views give the result of the float64 arrays they equal."""
+    reference, other = make_filter(), make_filter()
+    R = rz(0.2) @ R0
+    strided = np.zeros((3, 6))
+    strided[:, ::2] = R
+    for k in range(30):
+        p, R_out = reference.update(DT, k > 3, P0 + [0.0, 0.0, 0.01], R, np.array([0.0, 1.0, 0.0]), ZERO, P0, R0)
+        q, S_out = other.update(DT, k > 3, list(P0 + [0.0, 0.0, 0.01]), strided[:, ::2], np.array([0, 1, 0]), [0, 0, 0], P0, R0)
+        np.testing.assert_array_equal(q, p)
+        np.testing.assert_array_equal(S_out, R_out)
