@@ -59,8 +59,8 @@ class PoseCommandProcessing:
 
     i.e. the world displacement since the press, expressed in a frame aligned with the
     operator's heading at the press (so that "forward" on the tracker is "forward" for the robot
-    whatever way the operator faces). ``update_floats`` is ``update`` on floats (the rotation
-    product on quaternions), for FilterPoseCommand.
+    whatever way the operator faces). FilterPoseCommand's compiled cycle does the same; this is
+    the clutch on its own, on floats (the rotation product on quaternions).
     """
 
     def __init__(self, scaling_lin: float = 1.0) -> None:
@@ -95,19 +95,12 @@ class PoseCommandProcessing:
         self._rotation = quaternion.IDENTITY
 
     def update(self, is_clutch: bool, raw_p: np.ndarray, raw_R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the displacement ``(position, rotation)`` as new arrays."""
-        self.update_floats(is_clutch, np.asarray(raw_p, dtype=float).tolist(), np.asarray(raw_R, dtype=float).tolist())
-        return self.position, self.rotation
-
-    def update_floats(
-        self, is_clutch: bool, raw_p: Sequence[float], raw_rows: Sequence[Sequence[float]]
-    ) -> tuple[Vector3, Quaternion]:
-        """``update`` on floats, the raw rotation as rows (e.g. ``R.tolist()``); returns the
-        displacement as ``(position, quaternion)``. While released the arguments become the
-        offset (they are kept, not copied)."""
+        """Return the displacement ``(position, rotation)`` as new arrays. While released the raw
+        pose becomes the offset."""
+        raw_p, raw_rows = np.asarray(raw_p, dtype=float).tolist(), np.asarray(raw_R, dtype=float).tolist()
         if not is_clutch:
             self._release(raw_p, raw_rows)
-            return self._position, self._rotation
+            return self.position, self.rotation
         if not self.is_integrating:
             # The offset is frozen from the press on, so split it once per press.
             r_yaw, r_rp = yaw_split(np.array(self._offset_rows))
@@ -122,7 +115,7 @@ class PoseCommandProcessing:
         raw_q = quaternion.from_matrix(raw_rows)
         self._rotation = quaternion.multiply(quaternion.multiply(self._yaw_T, raw_q), self._rp_T)
         self.is_integrating = True
-        return self._position, self._rotation
+        return self.position, self.rotation
 
 
 @dataclass(frozen=True)
