@@ -9,10 +9,11 @@
 // Python class reads its properties from them), ``params`` the ``PARAMS`` numbers of a
 // PoseFilterParams. Rotations inside are unit quaternions (x, y, z, w) and every operation is
 // that of seiko.filters.quaternion, bang_bang, lowpass and clamp, in the same order: the same
-// formulas, so that the filter's Python tests (the per-filter ones included) state what this does.
+// formulas, so that those modules document what this does.
 // Conventions: ``offset(a, b) = log(a ⊗ b⁻¹)`` is the world rotation vector carrying b onto a,
 // ``moved(q, δ) = exp(δ) ⊗ q``. Plain CPython and numpy C API: the whole cycle is one call, where
-// the Python float version made some two hundred (12–18 µs a cycle; this is ~1 µs).
+// the Python float version made some two hundred (12–18 µs a cycle; this is 2.9 µs with its
+// argument conversions).
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>

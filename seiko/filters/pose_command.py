@@ -172,7 +172,7 @@ class FilterPoseCommand:
     with ``PoseCommandProcessing``, the clamps of ``seiko.filters.clamp``, ``LowPass`` /
     ``LowPassRotation`` and ``FilterBangBangAcc`` / ``FilterBangBangAccRotation`` as defined
     there. The cycle itself is one compiled call (``seiko/_pose_command.cpp``, the same
-    operations in the same order; 12–18 µs of Python floats before, ~1 µs now), on a state
+    operations in the same order; 12–18 µs of Python floats before, 2.9 µs now), on a state
     vector whose named slots the properties read.
 
     The sphere clamps are what keep commands bounded: neither the integrated velocity command
