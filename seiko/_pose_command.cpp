@@ -209,8 +209,11 @@ Quat orientation_into_sphere(const Quat& center, double radius, const Quat& poin
 // 1 − α of the Tustin lowpass, α = (1 − πf·dt)/(1 + πf·dt) clamped to [0, 1].
 double lowpass_gain(double cutoff_hz, double dt) {
   const double half_omega_dt = M_PI * cutoff_hz * dt;
-  const double alpha = (1.0 - half_omega_dt) / (1.0 + half_omega_dt);
-  return 1.0 - std::fmin(std::fmax(alpha, 0.0), 1.0);
+  double alpha = (1.0 - half_omega_dt) / (1.0 + half_omega_dt);
+  // Python's min(max(α, 0), 1), which keeps a NaN (std::fmax would drop it).
+  alpha = 0.0 > alpha ? 0.0 : alpha;
+  alpha = 1.0 < alpha ? 1.0 : alpha;
+  return 1.0 - alpha;
 }
 
 // One bang-bang step of one component towards (goal, 0): bang_bang._step, branch for branch.
@@ -262,15 +265,20 @@ void bang_bang_step(double& p, double& v, double goal, double max_vel, double ma
 
 // --- clutch processing (seiko.filters.pose_command.PoseCommandProcessing) ----------------------
 
+// The raw pose as the tracker offset, the clutch released.
+void take_offset(double* s, const Vec3& raw_p, const Mat3& raw_R) {
+  put(s + kOffsetP, raw_p);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) s[kOffsetR + 3 * i + j] = raw_R[i][j];
+  s[kIntegrating] = 0.0;
+}
+
 // The tracker's displacement since the press, in the heading of the press; the offset follows
 // the tracker while the clutch is released.
 void clutch_displacement(double* s, const double* params, bool clutch, const Vec3& raw_p, const Mat3& raw_R,
                          Vec3& position, Quat& rotation) {
   if (!clutch) {
-    put(s + kOffsetP, raw_p);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) s[kOffsetR + 3 * i + j] = raw_R[i][j];
-    s[kIntegrating] = 0.0;
+    take_offset(s, raw_p, raw_R);
     position = {0.0, 0.0, 0.0};
     rotation = kIdentity;
     return;
@@ -310,11 +318,8 @@ struct Inputs {
 };
 
 void relative_target(double* s, const double* params, const Inputs& in, const Quat& center_q) {
-  if (s[kStarted] == 0.0) {  // the first raw pose is the offset, clutch released
-    put(s + kOffsetP, in.raw_p);
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) s[kOffsetR + 3 * i + j] = in.raw_R[i][j];
-    s[kIntegrating] = 0.0;
+  if (s[kStarted] == 0.0) {  // the first raw pose is the offset
+    take_offset(s, in.raw_p, in.raw_R);
     s[kStarted] = 1.0;
   }
   if (!in.clutch && s[kIntegrating] != 0.0) {  // released: the anchor drops what is unreachable
