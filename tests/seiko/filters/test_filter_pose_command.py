@@ -354,3 +354,11 @@ def test_update_accepts_any_real_array_like():
         q, S_out = other.update(DT, k > 3, list(P0 + [0.0, 0.0, 0.01]), strided[:, ::2], np.array([0, 1, 0]), [0, 0, 0], P0, R0)
         np.testing.assert_array_equal(q, p)
         np.testing.assert_array_equal(S_out, R_out)
+
+
+def test_a_nan_period_gives_a_non_finite_output_not_the_unfiltered_target():
+    """The retargeter refuses a non-finite target and restarts the filter; a NaN dt must not
+    instead pass the target through without its velocity and acceleration limits."""
+    filt = make_filter(use_raw_vr_pose=False, clamp_radius_lin=1.0)
+    p, R = filt.update(math.nan, False, P0 + 0.5 * EX, R0, ZERO, ZERO, P0, R0)
+    assert not np.all(np.isfinite(p))
