@@ -520,11 +520,12 @@ class Retargeter:
                 wrench = effector.wrench.copy() if effector.is_plane else effector.world_force()
             else:
                 wrench = np.zeros(effector.size)
-            contact_frame = effector.target_rotation if effector.is_plane else effector.contact_rotation
+            # In floats (bit-identical to pin.Quaternion(R).coeffs(), a third of its cost); a
+            # plane's contact frame is its target frame, converted once.
+            target = np.array(quaternion.from_array(effector.target_rotation))
+            contact_frame = target.copy() if effector.is_plane else np.array(quaternion.from_array(effector.contact_rotation))
             effectors.append(EffectorReference(
-                name, self.switching.phase(name), wrench, effector.target_position.copy(),
-                # In floats (bit-identical to pin.Quaternion(R).coeffs(), a third of its cost): eight per reference.
-                np.array(quaternion.from_array(effector.target_rotation)), np.array(quaternion.from_array(contact_frame)),
+                name, self.switching.phase(name), wrench, effector.target_position.copy(), target, contact_frame,
             ))
         return Reference(
             header or Header(Kind.REFERENCE, 0, self.time, "", 0), command_seq, command_stamp,
