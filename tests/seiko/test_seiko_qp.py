@@ -137,3 +137,54 @@ def test_joints_slow_down_into_their_limits_instead_of_stopping_dead(talos):
     acceleration = np.abs(np.diff(np.array(velocities)[1000:], axis=0)) / 0.002
     # Without the barrier the shoulder stops from 0.14 rad/s in one 2 ms tick (~70 rad/s²).
     assert acceleration.max() < 30.0
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf])
+@pytest.mark.parametrize("part", ["q", "v", "tau", "base_wrench", "contact wrench"])
+def test_state_is_finite_sees_a_bad_number_in_every_part(talos, part, value):
+    seiko = talos.seiko
+    assert seiko.state_is_finite()
+    array = seiko.contacts[-1].wrench if part == "contact wrench" else getattr(seiko, part)
+    kept = array[-1]
+    array[-1] = value
+    assert not seiko.state_is_finite()
+    array[-1] = kept
+    assert seiko.state_is_finite()
+
+
+class OverflowingSolver:
+    """A real DAQP backend whose solutions are scaled by 1e200 once armed: finite numbers whose
+    state overflows (fault injection for the check after the integration)."""
+
+    name = "overflowing"
+
+    def __init__(self) -> None:
+        self.inner = make_solver("daqp")
+        self.armed = False
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def solve(self, problem) -> QPSolution:
+        solution = self.inner.solve(problem)
+        if self.armed:
+            solution.x = solution.x * 1e200 + 1e200
+        return solution
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_a_step_whose_state_is_not_finite_is_refused_and_the_state_restored(talos_preset, talos_robot):
+    solver = OverflowingSolver()
+    talos = Retargeter(talos_preset, robot=talos_robot, solver=solver)
+    assert talos.reset()
+    for _ in range(5):
+        assert talos.update(0.002).ok
+    before = talos.reference()
+    solver.armed = True
+    result = talos.update(0.002)
+    assert not result.ok and "non-finite state" in result.fault
+    after = talos.reference()
+    assert np.array_equal(after.q, before.q) and np.array_equal(after.tau, before.tau)
+    assert talos.seiko.state_is_finite()
+    solver.armed = False
+    assert talos.update(0.002).ok
