@@ -40,7 +40,7 @@ def kernel(name: str, link_pinocchio: bool = True) -> Extension:
     return Extension(
         f"seiko.{name}",
         sources=[f"seiko/{name}.cpp"],
-        depends=["seiko/_kernel.hpp"],
+        depends=["seiko/_kernel.hpp", "seiko/_numpy_arguments.hpp"],
         include_dirs=[
             str(prefix / "include"), str(eigen / "include" / "eigen3"),
             sysconfig.get_paths()["include"], numpy.get_include(),

@@ -20,6 +20,8 @@
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
 
+#include "_numpy_arguments.hpp"
+
 #include <cmath>
 #include <limits>
 
@@ -404,27 +406,17 @@ bool read(PyObject* object, int rows, double* out, const char* name) {
   return true;
 }
 
-// A writable C-contiguous float64 vector of ``size``, or a Python error.
-double* buffer(PyObject* object, npy_intp size, const char* name) {
-  auto* array = reinterpret_cast<PyArrayObject*>(object);
-  if (!PyArray_Check(object) || PyArray_TYPE(array) != NPY_DOUBLE || PyArray_NDIM(array) != 1 ||
-      PyArray_DIM(array, 0) != size || !PyArray_IS_C_CONTIGUOUS(array) || !PyArray_ISWRITEABLE(array)) {
-    PyErr_Format(PyExc_ValueError, "%s must be a writable C-contiguous float64 array of %lld numbers", name,
-                 static_cast<long long>(size));
-    return nullptr;
-  }
-  return static_cast<double*>(PyArray_DATA(array));
-}
-
 PyObject* update(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
   if (nargs != 10) {
     PyErr_SetString(PyExc_TypeError,
                     "update(state, params, dt, clutch, raw_p, raw_R, v_lin, v_ang, center_p, center_R)");
     return nullptr;
   }
-  double* state = buffer(args[0], kStateSize, "state");
-  const double* params = state ? buffer(args[1], kParamCount, "params") : nullptr;
-  if (!params) return nullptr;
+  PyArrayObject* state_array = seiko::checked(args[0], NPY_DOUBLE, 1, kStateSize, -1, "state");
+  PyArrayObject* params_array = state_array ? seiko::checked(args[1], NPY_DOUBLE, 1, kParamCount, -1, "params") : nullptr;
+  if (!params_array) return nullptr;
+  double* state = static_cast<double*>(PyArray_DATA(state_array));
+  const double* params = static_cast<const double*>(PyArray_DATA(params_array));
   Inputs in;
   in.dt = PyFloat_AsDouble(args[2]);
   const int clutch = PyObject_IsTrue(args[3]);

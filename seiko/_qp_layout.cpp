@@ -18,6 +18,8 @@
 #define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
 #include <numpy/arrayobject.h>
 
+#include "_numpy_arguments.hpp"
+
 #include <Eigen/Core>
 
 #include <algorithm>
@@ -26,22 +28,11 @@
 
 namespace {
 
+using seiko::checked;
+
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using MatrixMap = Eigen::Map<RowMatrix>;
 using VectorMap = Eigen::Map<Eigen::VectorXd>;
-
-// A C-contiguous array of ``type`` with ``ndim`` dimensions (rows, cols; -1: any), or an error.
-PyArrayObject* checked(PyObject* object, int type, int ndim, npy_intp rows, npy_intp cols, const char* name) {
-  auto* array = reinterpret_cast<PyArrayObject*>(object);
-  if (!PyArray_Check(object) || PyArray_TYPE(array) != type || PyArray_NDIM(array) != ndim ||
-      !PyArray_IS_C_CONTIGUOUS(array) || !PyArray_ISWRITEABLE(array) ||
-      (rows >= 0 && PyArray_DIM(array, 0) != rows) || (ndim == 2 && cols >= 0 && PyArray_DIM(array, 1) != cols)) {
-    PyErr_Format(PyExc_ValueError, "%s: expected a writable C-contiguous %s array of %d dimension(s) of the layout's size",
-                 name, type == NPY_DOUBLE ? "float64" : "int64", ndim);
-    return nullptr;
-  }
-  return array;
-}
 
 MatrixMap matrix(PyArrayObject* a) {
   return MatrixMap(static_cast<double*>(PyArray_DATA(a)), PyArray_DIM(a, 0), PyArray_DIM(a, 1));
