@@ -9,10 +9,17 @@ BIN     = $(VENV)/bin
 venv: $(VENV)/.installed
 
 # setup.py and the C++ sources too: the install compiles them into the checkout.
+# Built for this CPU, as a robot computer's build would be (README, "Numbers"): our plain-CPython
+# kernels (SEIKO_MARCH) and the QP solver DAQP, from its source (its wheel is SSE2-only; built
+# with AVX2/FMA its update takes ~10 µs less of a Talos step). MARCH= (empty) keeps both portable.
+MARCH ?= native
+
 $(VENV)/.installed: pyproject.toml setup.py $(wildcard seiko/*.cpp seiko/*.hpp)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	SEIKO_MARCH=$(MARCH) $(BIN)/python -m pip install --quiet -e '.[test]'
+	$(if $(MARCH),CFLAGS=-march=$(MARCH) $(BIN)/python -m pip install --quiet --force-reinstall --no-deps --no-cache-dir --no-binary daqp \
+	    daqp==$$($(BIN)/python -c 'import importlib.metadata as m; print(m.version("daqp"))'))
 	touch $@
 
 demo: venv

@@ -12,6 +12,7 @@ them import first.
 
 from __future__ import annotations
 
+import os
 import sys
 import sysconfig
 from pathlib import Path
@@ -31,6 +32,11 @@ def cmeel_prefix(provides: str) -> Path:
 
 
 prefix, eigen = cmeel_prefix("pinocchio"), cmeel_prefix("eigen3")
+# SEIKO_MARCH=native (what `make venv` sets) builds the plain-CPython kernels for this CPU: Eigen
+# picks its AVX2/FMA kernels at compile time, and the Hessian's product takes half the time. The
+# kernels on Pinocchio's C++ API keep the wheel's instruction set: Eigen's fixed-size types must
+# have the alignment the pin wheel's libraries were built with.
+march = [f"-march={os.environ['SEIKO_MARCH']}"] if os.environ.get("SEIKO_MARCH") else []
 python = f"python{sys.version_info.major}{sys.version_info.minor}"
 
 
@@ -53,7 +59,7 @@ def kernel(name: str, link_pinocchio: bool = True) -> Extension:
             ("BOOST_MPL_LIMIT_LIST_SIZE", "30"), ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
             ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None), ("NDEBUG", None),
         ],
-        extra_compile_args=["-std=c++17", "-O3", "-g0"],
+        extra_compile_args=["-std=c++17", "-O3", "-g0", *([] if link_pinocchio else march)],
         # Where the libraries are beside an installed wheel (site-packages/seiko/ -> cmeel.prefix/lib);
         # an editable checkout finds them already loaded by `import pinocchio`.
         runtime_library_dirs=["$ORIGIN/../cmeel.prefix/lib"] if link_pinocchio else [],

@@ -1,17 +1,20 @@
 // The arithmetic of seiko.qp_layout, compiled: what stacks the blocks' rows into one QP.
 //
+//   gram_into(A, w, P):   P = Aᵀ diag(w) A      (the Hessian's dense part, once per state)
+//
 //   assemble_into(P_dense, A, w, b, diagonal, diagonal_weights, diagonal_targets,
 //                 box, box_lower, box_upper, P, c, x_lower, x_upper):
 //       P = P_dense + Σ_d diag(w_d)       at the columns ``diagonal`` (repeats add up)
 //       c = −Aᵀ (w ∘ b) − Σ_d w_d ∘ b_d
 //       x_lower = max over the bounds at each column ``box`` (−inf where none), x_upper = min (+inf)
 //
-// P_dense = Aᵀ diag(w) A is numpy's (its BLAS kernels beat Eigen's portable build at this size:
-// 12 against 37 µs for Talos). The layout owns every buffer (C-contiguous float64, int64 column
-// indices) and fills the diagonal terms and the bounds from its blocks before the call. Plain CPython and numpy C API:
-// one call per step replaces some thirty numpy calls on small slices, whose per-call overhead
-// was most of their cost. Wrong shapes, dtypes or layouts raise ValueError; a column index out
-// of range raises IndexError.
+// Eigen's products are as fast as numpy's BLAS at these sizes only when built for the CPU
+// (SEIKO_MARCH=native, see setup.py): Talos' 50 × 46 Gram product takes ~4 µs then, against
+// ~10 µs in Eigen's portable SSE2 build and ~8 µs for numpy's two calls. The layout owns every
+// buffer (C-contiguous float64, int64 column indices) and fills the diagonal terms and the bounds
+// from its blocks before the call. Plain CPython and numpy C API: one call per step replaces some
+// thirty numpy calls on small slices, whose per-call overhead was most of their cost. Wrong shapes,
+// dtypes or layouts raise ValueError; a column index out of range raises IndexError.
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -49,6 +52,21 @@ bool in_range(const npy_int64* columns, npy_intp count, npy_intp n) {
     }
   }
   return true;
+}
+
+PyObject* gram_into(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
+  if (nargs != 3) {
+    PyErr_SetString(PyExc_TypeError, "gram_into(A, w, P)");
+    return nullptr;
+  }
+  PyArrayObject *A, *w, *P;
+  if (!(A = checked(args[0], NPY_DOUBLE, 2, -1, -1, "A"))) return nullptr;
+  const npy_intp m = PyArray_DIM(A, 0), n = PyArray_DIM(A, 1);
+  if (!(w = checked(args[1], NPY_DOUBLE, 1, m, -1, "w")) || !(P = checked(args[2], NPY_DOUBLE, 2, n, n, "P")))
+    return nullptr;
+  const MatrixMap a = matrix(A);
+  matrix(P).noalias() = a.transpose() * (vector(w).asDiagonal() * a);
+  Py_RETURN_NONE;
 }
 
 PyObject* assemble_into(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
@@ -108,6 +126,8 @@ PyObject* assemble_into(PyObject*, PyObject* const* args, Py_ssize_t nargs) {
 }
 
 PyMethodDef methods[] = {
+    {"gram_into", reinterpret_cast<PyCFunction>(reinterpret_cast<void (*)()>(gram_into)), METH_FASTCALL,
+     "P = A^T diag(w) A, into P."},
     {"assemble_into", reinterpret_cast<PyCFunction>(reinterpret_cast<void (*)()>(assemble_into)), METH_FASTCALL,
      "The QP's P, c and variable bounds from the layout's buffers."},
     {nullptr, nullptr, 0, nullptr},

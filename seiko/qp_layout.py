@@ -10,8 +10,8 @@ in two parts: ``prepare`` — everything that depends on the state alone (the ma
 dense part, the equalities), which a control loop computes right after publishing — and
 ``build`` — the targets, the diagonal terms and the bounds, on the command-to-reference path.
 Buffers are allocated once per layout. The blocks write their rows (and the diagonal tasks and
-the bounds their values) into the layout's buffers; ``P``'s dense part is numpy's (BLAS), the rest
-of the stacking — the diagonal terms, ``c``, the intersection of the bounds — one compiled call
+the bounds their values) into the layout's buffers; the stacking arithmetic — ``P``'s dense part,
+then the diagonal terms, ``c``, the intersection of the bounds — is compiled
 (``seiko/_qp_layout.cpp``).
 """
 
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seiko._qp_layout import assemble_into
+from seiko._qp_layout import assemble_into, gram_into
 from seiko.limits.limit import Bound, Equality, Inequality
 from seiko.linearization import Linearization, Variables
 from seiko.qp_problem import QPProblem, QPSolution
@@ -57,7 +57,6 @@ class QPLayout:
         self.A_eq, self.b_eq = np.zeros((sum(sizes[1]), n)), np.zeros(sum(sizes[1]))
         self.G = np.zeros((sum(sizes[2]), n))
         self.lower, self.upper = np.zeros(self.G.shape[0]), np.zeros(self.G.shape[0])
-        self.Aw = np.zeros((n, self.A.shape[0]))
         self.P = np.zeros((n, n))  # the dense part Aᵀ W A
         self.tasks = self._place(tasks, sizes[0], self.A, self.b)
         self.equalities = self._place(equalities, sizes[1], self.A_eq, self.b_eq)
@@ -98,8 +97,7 @@ class QPLayout:
         """Matrices, the dense Hessian and the equalities at ``lin``'s state."""
         for entry in self.tasks:
             entry.block.matrix(lin, entry.matrix)
-        np.multiply(self.A.T, self.w, out=self.Aw)
-        np.matmul(self.Aw, self.A, out=self.P)
+        gram_into(self.A, self.w, self.P)
         for entry in self.equalities:
             entry.block.matrix(lin, entry.matrix)
             entry.block.rhs(lin, entry.vector)

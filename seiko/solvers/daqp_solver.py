@@ -10,6 +10,11 @@ of ``P`` and every constraint row mapped through it), not the iterations. DAQP's
 reduction first eliminates the equality rows (the base equilibrium and the contact holds, 18 of
 Talos' 46 variables with two plane feet): measured side by side, that takes the Talos solve from
 ~106 to ~80 µs, with the same solution within the solver's tolerance.
+
+On a badly conditioned Hessian (condition ~1e9: weights from 2e-5 to 1e4) that reduction can
+return "solved" with the equalities off by ~1e-7, where a well-posed step leaves them at ~1e-11:
+a solution whose equality residual exceeds ``equality_tolerance`` (2-norm, so every row is within
+it) counts as a numerical failure, and the next solver of the chain takes the problem.
 """
 
 from __future__ import annotations
@@ -29,8 +34,9 @@ _SENSE_EQUALITY = 5
 class DaqpSolver:
     name = "daqp"
 
-    def __init__(self, iter_limit: int = 2000) -> None:
+    def __init__(self, iter_limit: int = 2000, equality_tolerance: float = 1e-8) -> None:
         self.iter_limit = iter_limit
+        self.equality_tolerance = equality_tolerance
         self._model: daqp.Model | None = None
         self._dims: tuple[int, int, int] | None = None
         self._sense: np.ndarray | None = None
@@ -56,6 +62,7 @@ class DaqpSolver:
             problem.check_shapes()
             # Stacked buffers, reused while the structure is unchanged (no per-step allocation).
             self._rows = np.empty((m_eq + m_in, n))
+            self._residual = np.empty(m_eq)
             self._limits = np.empty((2, n + m_eq + m_in))  # upper, lower
         rows, limits = self._rows, self._limits
         upper, lower = limits
@@ -92,8 +99,9 @@ class DaqpSolver:
             # A failed solve leaves a useless working set: start the next one cold.
             self.reset()
         x = np.asarray(x)
-        if status is QPStatus.SOLVED and not math.isfinite(x @ x):  # NaN and ±inf propagate (overflow errs safe)
-            status = QPStatus.NUMERICS
+        message = f"daqp exitflag {exitflag}"
+        if status is QPStatus.SOLVED and not self._accurate(problem, x):
+            status, message = QPStatus.NUMERICS, f"{message}, but the equalities are not met"
         lam = np.asarray(info["lam"])
         return QPSolution(
             status=status,
@@ -102,8 +110,16 @@ class DaqpSolver:
             duals_box=lam[:n],
             duals_eq=lam[n : n + m_eq],
             duals_ineq=lam[n + m_eq :],
-            message=f"daqp exitflag {exitflag}",
+            message=message,
         )
+
+
+    def _accurate(self, problem: QPProblem, x: np.ndarray) -> bool:
+        """``x`` finite and the equalities met within ``equality_tolerance``."""
+        residual = np.matmul(problem.A, x, out=self._residual)
+        np.subtract(residual, problem.b, out=residual)
+        # Sums of squares: NaN and ±inf propagate (an overflow errs safe), and fail the comparison.
+        return math.isfinite(x.dot(x)) and residual.dot(residual) <= self.equality_tolerance**2
 
 
 def _status(exitflag: int) -> QPStatus:

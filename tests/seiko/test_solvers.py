@@ -83,6 +83,17 @@ class Failing:
         pass
 
 
+def test_a_daqp_solution_off_its_equalities_is_a_numerical_failure_the_chain_solves():
+    problem = random_problem(2)
+    plain = DaqpSolver().solve(problem)
+    residual = np.abs(problem.A @ plain.x - problem.b).max()
+    assert plain.ok and 0.0 < residual < 1e-8
+    strict = DaqpSolver(equality_tolerance=residual / 10).solve(problem)
+    assert strict.status is QPStatus.NUMERICS and "equalities are not met" in strict.message
+    chained = FallbackSolver(DaqpSolver(equality_tolerance=residual / 10), PiqpSolver()).solve(problem)
+    assert chained.ok and chained.message.startswith("daqp failed")
+
+
 def test_the_fallback_solves_what_the_primary_cannot():
     solver = FallbackSolver(Failing(), PiqpSolver())
     solution = solver.solve(random_problem(3))
