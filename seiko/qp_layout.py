@@ -54,13 +54,19 @@ class QPLayout:
         sizes = [[block.rows(variables) for block in blocks] for blocks in (tasks, equalities, inequalities)]
         self.A, self.b = np.zeros((sum(sizes[0]), n)), np.zeros(sum(sizes[0]))
         self.w = np.concatenate([t.weights() for t in tasks]) if tasks else np.zeros(0)
-        self.A_eq, self.b_eq = np.zeros((sum(sizes[1]), n)), np.zeros(sum(sizes[1]))
-        self.G = np.zeros((sum(sizes[2]), n))
+        m_eq = sum(sizes[1])
+        self.rows = np.zeros((m_eq + sum(sizes[2]), n))  # [A_eq; G], as solvers stack them
+        self.A_eq, self.b_eq = self.rows[:m_eq], np.zeros(m_eq)
+        self.G = self.rows[m_eq:]
         self.lower, self.upper = np.zeros(self.G.shape[0]), np.zeros(self.G.shape[0])
         self.P = np.zeros((n, n))  # the dense part Aᵀ W A
         self.tasks = self._place(tasks, sizes[0], self.A, self.b)
         self.equalities = self._place(equalities, sizes[1], self.A_eq, self.b_eq)
         self.inequalities = self._place(inequalities, sizes[2], self.G, self.lower, self.upper)
+        # Rows whose matrix depends on dt alone are written at the first state of each dt.
+        self._state_inequalities = [e for e in self.inequalities if not e.block.constant_matrix]
+        self._constant_inequalities = [e for e in self.inequalities if e.block.constant_matrix]
+        self._constants_dt: float | None = None
         # Columns depend on the variables alone: found once per layout. Each diagonal task and
         # each bound gets a slice of a flat buffer, whose entries are its columns' values.
         self.diagonal, self._diagonal_columns = self._columns([(task, task.columns(variables)) for task in diagonal])
@@ -101,7 +107,11 @@ class QPLayout:
         for entry in self.equalities:
             entry.block.matrix(lin, entry.matrix)
             entry.block.rhs(lin, entry.vector)
-        for entry in self.inequalities:
+        if self._constants_dt != lin.dt:
+            for entry in self._constant_inequalities:
+                entry.block.matrix(lin, entry.matrix)
+            self._constants_dt = lin.dt
+        for entry in self._state_inequalities:
             entry.block.matrix(lin, entry.matrix)
 
     def build(self, lin: Linearization, inequalities: bool = True) -> QPProblem:
@@ -128,8 +138,9 @@ class QPLayout:
         P, c, x_lower, x_upper = np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n)
         assemble_into(self.P, self.A, self.w, self.b, self._diagonal_columns, weights, targets, *box, P, c, x_lower, x_upper)
         if not inequalities:
-            return QPProblem(P, c, self.A_eq, self.b_eq, np.zeros((0, n)), np.zeros(0), np.zeros(0), x_lower, x_upper)
-        return QPProblem(P, c, self.A_eq, self.b_eq, self.G, self.lower.copy(), self.upper.copy(), x_lower, x_upper)
+            none = np.zeros(0)
+            return QPProblem(P, c, self.A_eq, self.b_eq, np.zeros((0, n)), none, none, x_lower, x_upper, self.A_eq)
+        return QPProblem(P, c, self.A_eq, self.b_eq, self.G, self.lower.copy(), self.upper.copy(), x_lower, x_upper, self.rows)
 
     def active(self, lin: Linearization, solution: QPSolution, tolerance: float = 1e-9) -> list[str]:
         """Names of the rows and bounds the solution's multipliers show active."""

@@ -25,6 +25,9 @@ class QPProblem:
     g_upper: np.ndarray
     x_lower: np.ndarray
     x_upper: np.ndarray
+    # ``[A; G]`` as one C-contiguous buffer, ``A`` and ``G`` its views, where the builder keeps
+    # them so (``seiko.qp_layout``): a solver that stacks the rows (DAQP) takes it as is.
+    rows: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -41,6 +44,8 @@ class QPProblem:
             "P": self.P.shape, "A": self.A.shape, "G": self.G.shape,
             "g_upper": self.g_upper.shape, "x_lower": self.x_lower.shape, "x_upper": self.x_upper.shape,
         }
+        if self.rows is not None:
+            expected["rows"], actual["rows"] = (self.b.shape[0] + self.g_lower.shape[0], n), self.rows.shape
         for key, shape in expected.items():
             if actual[key] != shape:
                 raise ValueError(f"QP {key} has shape {actual[key]}, expected {shape}")

@@ -169,6 +169,9 @@ class SeikoQP:
         self._x = np.zeros(self.nv)
         self.last_solution: QPSolution | None = None
         self._lin: Linearization | None = None
+        # The effector poses of the last kinematics computed on ``data``: the prepared
+        # linearization's (its kernel fills both), None after ``update_kinematics``.
+        self._poses: dict[int, tuple[np.ndarray, np.ndarray]] | None = None
         self.update_kinematics()
 
     # --- state access -----------------------------------------------------------------------
@@ -184,10 +187,17 @@ class SeikoQP:
         """Frame placements and joint Jacobians at the current ``q``."""
         pin.computeJointJacobians(self.model, self.data, self.q)
         pin.updateFramePlacements(self.model, self.data)
+        self._poses = None
 
     def effector_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """World position and rotation of an effector frame at the current ``q``."""
-        placement = self.data.oMf[self.effectors[name].frame_id]
+        """World position and rotation of an effector frame at the last kinematics computed
+        (``prepare`` or ``update_kinematics``: the current ``q`` in a step's course)."""
+        frame = self.effectors[name].frame_id
+        if self._poses is not None:
+            # The kernel's copies: a fifth of the time of reading them back from pin.Data.
+            position, rotation = self._poses[frame]
+            return position.copy(), rotation.copy()
+        placement = self.data.oMf[frame]
         return placement.translation.copy(), placement.rotation.copy()
 
     def set_plain_ik(self, on: bool) -> None:
@@ -326,7 +336,7 @@ class SeikoQP:
         t0 = time.perf_counter()
         layout = self._structure(dt)
         lin = self._linearizer(self.data, self.q, dt, self.base_wrench if self.nb else None)
-        self.com = lin.com
+        self.com, self._poses = lin.com, lin.poses
         t1 = time.perf_counter()
         layout.prepare(lin)
         self._prepared = _Prepared(self._state_key(dt), lin, t1 - t0, time.perf_counter() - t1)

@@ -18,6 +18,7 @@ from seiko.linearization import Linearization, Variables
 
 
 class ContactStability(Inequality):
+    constant_matrix = True  # dt·M, M the contact's own
     def __init__(self, contact: EffectorState) -> None:
         self.contact = contact
         self.name = contact.name

@@ -6,7 +6,9 @@
 - a **Bound** on one slice of ``x``, ``lower <= x_i <= upper`` (several on the same slice
   intersect).
 
-Each names its rows, for the active set the solver's multipliers reveal (``names``).
+Each names its rows, for the active set the solver's multipliers reveal (``names``). An
+inequality whose ``matrix`` depends on dt and its contact alone says so (``constant_matrix``):
+the layout writes it once, not at every state.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class Equality:
 
 class Inequality:
     name = "inequality"
+    constant_matrix = False
 
     def rows(self, variables: Variables) -> int:
         raise NotImplementedError

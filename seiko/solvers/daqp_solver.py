@@ -64,10 +64,12 @@ class DaqpSolver:
             self._rows = np.empty((m_eq + m_in, n))
             self._residual = np.empty(m_eq)
             self._limits = np.empty((2, n + m_eq + m_in))  # upper, lower
-        rows, limits = self._rows, self._limits
+        rows, limits = problem.rows, self._limits
+        if rows is None:
+            rows = self._rows
+            rows[:m_eq] = problem.A
+            rows[m_eq:] = problem.G
         upper, lower = limits
-        rows[:m_eq] = problem.A
-        rows[m_eq:] = problem.G
         upper[:n], upper[n : n + m_eq], upper[n + m_eq :] = problem.x_upper, problem.b, problem.g_upper
         lower[:n], lower[n : n + m_eq], lower[n + m_eq :] = problem.x_lower, problem.b, problem.g_lower
         # ±inf to DAQP's ±1e30, by ufuncs in place (np.clip's wrapper costs more than the work).
