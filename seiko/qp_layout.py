@@ -76,6 +76,10 @@ class QPLayout:
         self._no_box = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
         self.names = [name for entry in self.inequalities for name in entry.block.names(variables)]
         self._box: list[tuple[Bound, slice, np.ndarray, np.ndarray]] = []  # the last build's bounds
+        # Values that depend on the contact set alone are written at the first build only.
+        self._varying_weights = [(task, entries) for task, _, entries in self.diagonal if not task.constant_weights]
+        self._varying_bounds = [i for i, (bound, _, _) in enumerate(self.bounds) if not bound.constant]
+        self._weights_written = self._bounds_written = False
 
     @staticmethod
     def _columns(blocks: list[tuple[object, slice]]) -> tuple[list[tuple[object, slice, slice]], np.ndarray]:
@@ -119,18 +123,24 @@ class QPLayout:
         for entry in self.tasks:
             entry.block.target(lin, entry.vector)
         weights, targets = self._diagonal_values
-        for task, _, entries in self.diagonal:
+        varying = self._varying_weights if self._weights_written else [(t, e) for t, _, e in self.diagonal]
+        for task, entries in varying:
             weights[entries] = task.weights(lin)
+        self._weights_written = True
+        for task, _, entries in self.diagonal:
             targets[entries] = task.target(lin)
-        self._box = []
         if inequalities:
             for entry in self.inequalities:
                 entry.block.bounds(lin, entry.vector, entry.upper)
             lower, upper = self._box_values
-            for bound, columns, entries in self.bounds:
+            if not self._bounds_written:
+                self._box = [(bound, columns, None, None) for bound, columns, _ in self.bounds]
+            for i in self._varying_bounds if self._bounds_written else range(len(self.bounds)):
+                bound, columns, entries = self.bounds[i]
                 bound_lower, bound_upper = bound.bounds(lin)
                 lower[entries], upper[entries] = bound_lower, bound_upper
-                self._box.append((bound, columns, bound_lower, bound_upper))
+                self._box[i] = (bound, columns, bound_lower, bound_upper)
+            self._bounds_written = True
             box = (self._box_columns, lower, upper)
         else:
             box = self._no_box

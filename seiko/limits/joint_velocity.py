@@ -9,6 +9,7 @@ from seiko.linearization import Linearization, Variables
 
 
 class JointVelocityLimit(Bound):
+    constant = True  # the limits of the preset
     name = "velocity"
 
     def __init__(self, v_max: np.ndarray, joint_names: list[str]) -> None:

@@ -7,8 +7,9 @@
   intersect).
 
 Each names its rows, for the active set the solver's multipliers reveal (``names``). An
-inequality whose ``matrix`` depends on dt and its contact alone says so (``constant_matrix``):
-the layout writes it once, not at every state.
+inequality whose ``matrix`` depends on dt and its contact alone says so (``constant_matrix``),
+and so does a bound whose values depend on the contact set alone (``constant``): the layout
+writes them once, not at every state.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ class Inequality:
 
 class Bound:
     name = "bound"
+    constant = False
 
     def columns(self, variables: Variables) -> slice:
         raise NotImplementedError

@@ -12,6 +12,7 @@ from seiko.linearization import Linearization, Variables
 
 
 class WrenchRateLimit(Bound):
+    constant = True  # the contact's rate limits
     def __init__(self, contact: EffectorState) -> None:
         self.contact = contact
         self.name = f"rate/{contact.name}"

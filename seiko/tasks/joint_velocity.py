@@ -12,6 +12,7 @@ from seiko.tasks.task import DiagonalTask, constant
 
 
 class JointVelocityTask(DiagonalTask):
+    constant_weights = True
     name = "joint_velocity"
 
     def __init__(self, weight: float) -> None:

@@ -16,6 +16,7 @@ from seiko.tasks.task import DiagonalTask, constant
 
 
 class PostureTask(DiagonalTask):
+    constant_weights = True
     name = "posture"
 
     def __init__(self, weight: float, clamp: float, reference: Callable[[], np.ndarray], nq_base: int) -> None:

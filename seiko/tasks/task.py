@@ -9,7 +9,8 @@ depends on the targets): a control loop computes the first after publishing a re
 second on the command-to-reference path. ``weights`` are constant while the contact set is.
 
 A **DiagonalTask** acts on one slice of ``x`` directly, ``½ Σ_i w_i (x_i − b_i)²``: cheaper
-(it only adds to the Hessian's diagonal), and its weights may change at every step.
+(it only adds to the Hessian's diagonal), and its weights may change at every step (unless it
+says ``constant_weights``: the layout then reads them once per contact set).
 
 Both read the step's ``Linearization`` (``seiko.linearization``). To add a task of your own,
 subclass ``Task`` and pass it to ``SeikoQP.add_task``; it is then part of every QP.
@@ -44,6 +45,7 @@ class Task:
 
 class DiagonalTask:
     name = "diagonal task"
+    constant_weights = False
 
     def columns(self, variables: Variables) -> slice:
         raise NotImplementedError
