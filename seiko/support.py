@@ -41,6 +41,12 @@ class SupportPolygon:
     def __post_init__(self) -> None:
         object.__setattr__(self, "_edges", tuple((b, ax, ay) for b, (ax, ay) in zip(self.b.tolist(), self.A.tolist())))
 
+    def rooms(self, point: np.ndarray, margin: float = 0.0) -> list[float]:
+        """``b_i − margin − a_iᵀ point`` for every edge (m): how far ``point`` may still move
+        toward each edge before it is ``margin`` from it (floats, like ``margin``)."""
+        x, y = float(point[0]), float(point[1])
+        return [b - margin - (ax * x + ay * y) for b, ax, ay in self._edges]
+
     def margin(self, point: np.ndarray) -> float:
         """Signed distance (m) from ``point`` (x, y) to the nearest edge; positive inside."""
         if not self._edges:

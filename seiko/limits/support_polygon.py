@@ -11,6 +11,8 @@ stopping there in one tick::
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from seiko.limits.limit import Inequality
@@ -26,12 +28,13 @@ class SupportPolygonLimit(Inequality):
         return len(self.polygon.b)
 
     def matrix(self, lin: Linearization, out) -> None:
-        out[:, : lin.variables.nv] = self.polygon.A @ lin.com_jacobian[:2]
+        np.matmul(self.polygon.A, lin.com_jacobian[:2], out=out[:, : lin.variables.nv])
 
     def bounds(self, lin: Linearization, lower, upper) -> None:
-        room = self.polygon.b - self.margin - self.polygon.A @ lin.com[:2]
-        lower[:] = -np.inf
-        upper[:] = (self.gain / lin.dt) * np.maximum(room, 0.0)
+        rate = self.gain / lin.dt
+        lower.fill(-math.inf)
+        # max(room, 0.0) in this order: a NaN room stays NaN (the solver refuses it).
+        upper[:] = [rate * max(room, 0.0) for room in self.polygon.rooms(lin.com, self.margin)]
 
     def names(self, variables: Variables) -> list[str]:
         return [f"{self.name}/edge_{i}" for i in range(len(self.polygon.b))]
