@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from seiko._qp_layout import assemble_into
+from seiko._qp_layout import assemble_into, gram_into
+from seiko.limits import ContactStability
 
 
 def assemble(P_dense, A, w, b, diagonal, dw, db, box, lo, hi):
@@ -60,3 +61,51 @@ def test_wrong_buffers_are_refused():
             assemble_into(*arguments)
     with pytest.raises(TypeError):
         assemble_into(*good[:-1])
+
+
+def test_the_gram_product_is_the_weighted_normal_matrix():
+    rng = np.random.default_rng(5)
+    A, w = rng.normal(size=(7, 4)), rng.uniform(0.1, 3.0, 7)
+    P = np.empty((4, 4))
+    gram_into(A, w, P)
+    assert np.allclose(P, A.T @ np.diag(w) @ A, rtol=1e-14, atol=1e-14)
+    with pytest.raises(ValueError):
+        gram_into(A, w[:-1], P)  # one weight per row
+    with pytest.raises(ValueError):
+        gram_into(A, w, np.empty((4, 4)).T)  # an output that is not C-contiguous
+
+
+def test_constant_blocks_are_written_once_per_dt_and_again_when_dt_changes(moving):
+    """The contact cones' rows (dt·M), the joint velocity and wrench rate bounds and the
+    posture's weights depend on the contact set and dt alone: the layout writes them at its
+    first state, keeps them at the next, and rewrites the rows at a new dt."""
+    seiko = moving.seiko
+    layout, lin = seiko.layout, seiko.linearization
+    cones = [e for e in layout.inequalities if isinstance(e.block, ContactStability)]
+    assert cones and all(e.block.constant_matrix for e in cones)
+    first = layout.build(lin)
+    for entry in cones:
+        columns = lin.variables.of_contact(entry.block.contact.name)
+        assert np.array_equal(entry.matrix[:, columns], lin.dt * entry.block.contact.stability_matrix)
+    for _ in range(3):
+        assert moving.update(0.002).ok
+    again = seiko.layout.build(seiko.linearization)
+    assert seiko.layout is layout
+    assert not np.array_equal(again.x_lower, first.x_lower)  # the joint position barrier moved
+    # The constant parts of the bounds are the same values: the velocity limits still bind every joint.
+    joints = lin.variables.joints
+    assert np.all(again.x_upper[joints] <= seiko.v_max) and np.all(again.x_lower[joints] >= -seiko.v_max)
+    layout.prepare(lin.__class__(**{**lin.__dict__, "dt": 0.004}))
+    for entry in cones:
+        columns = lin.variables.of_contact(entry.block.contact.name)
+        assert np.array_equal(entry.matrix[:, columns], 0.004 * entry.block.contact.stability_matrix)
+
+
+def test_the_equality_and_inequality_rows_are_one_buffer_the_problem_carries(moving):
+    seiko = moving.seiko
+    problem = seiko.layout.build(seiko.linearization)
+    m_eq = problem.A.shape[0]
+    assert problem.rows is not None and problem.rows.flags.c_contiguous
+    assert np.shares_memory(problem.rows, problem.A) and np.shares_memory(problem.rows, problem.G)
+    assert np.array_equal(problem.rows[:m_eq], problem.A) and np.array_equal(problem.rows[m_eq:], problem.G)
+    problem.check_shapes()

@@ -36,6 +36,14 @@ def test_the_polygon_is_the_convex_hull_and_margins_are_distances_to_its_edges()
     assert triangle.inradius() == pytest.approx(1.0)  # 2 · area / perimeter = 12 / 12
 
 
+def test_the_rooms_are_the_distances_left_to_each_edge_less_the_margin():
+    square = support_polygon(points((0, 0), (1, 0), (1, 1), (0, 1)))
+    rooms = square.rooms(np.array([0.9, 0.25]), margin=0.05)
+    assert sorted(rooms) == pytest.approx(sorted([0.1 - 0.05, 0.9 - 0.05, 0.25 - 0.05, 0.75 - 0.05]))
+    assert min(rooms) == pytest.approx(square.margin(np.array([0.9, 0.25])) - 0.05)
+    assert all(math.isnan(room) for room in square.rooms(np.array([math.nan, 0.5])))
+
+
 def test_nearest_inside_projects_onto_the_shrunk_polygon():
     square = support_polygon(points((0, 0), (1, 0), (1, 1), (0, 1)))
     assert np.allclose(square.nearest_inside(np.array([0.5, 0.5]), 0.1), [0.5, 0.5])  # already inside
