@@ -53,11 +53,16 @@ log = logging.getLogger(__name__)
 # "No velocity command" and "no offset", shared: the 2 ms loop allocates none.
 _STILL = (ZERO, ZERO)
 _NO_OFFSET = (ZERO, IDENTITY)
+_NO_WRENCH = np.zeros(6)
+_NO_WRENCH.flags.writeable = False
 
 
 def _nonzero(v: np.ndarray) -> bool:
     """Whether a short vector has a nonzero (or NaN) component: numpy's ``any()`` as floats,
-    2.8 against 0.2 µs on six numbers, and the 2 ms loop asks it of every free effector."""
+    2.8 against 0.2 µs on six numbers, and the 2 ms loop asks it of every free effector. The
+    commands at rest are the shared read-only zeros, known by identity (0.03 µs)."""
+    if v is ZERO or v is _NO_WRENCH:
+        return False
     return any(v.tolist())
 
 
@@ -136,7 +141,7 @@ class Retargeter:
         self.filters = {name: FilterPoseCommand(self.pose_filter_params) for name in self.seiko.effectors}
         self.commands: dict[str, PoseCommand | None] = {name: None for name in self.seiko.effectors}
         self.velocity_commands = {name: _STILL for name in self.seiko.effectors}
-        self.external_wrenches = {name: np.zeros(6) for name in self.seiko.effectors}
+        self.external_wrenches = {name: _NO_WRENCH for name in self.seiko.effectors}
         # Absolute commands carry no velocity: what pushes (admittance) and streamed velocities
         # add to them is kept as an offset, bounded like the filter's anchor (see update).
         self.offsets = {name: _NO_OFFSET for name in self.seiko.effectors}
@@ -179,7 +184,7 @@ class Retargeter:
             self.filters[name].reset(effector.target_position, effector.target_rotation)
             self.commands[name] = None
             self.velocity_commands[name] = _STILL
-            self.external_wrenches[name] = np.zeros(6)
+            self.external_wrenches[name] = _NO_WRENCH
             self.offsets[name] = _NO_OFFSET
         self._held.clear()
         self.touchdowns.clear()
@@ -247,11 +252,11 @@ class Retargeter:
         preset's ``external_wrench`` bounds: a sensor fault must not move the robot."""
         self._check_effector(name)
         if wrench is None:
-            self.external_wrenches[name] = np.zeros(6)
+            self.external_wrenches[name] = _NO_WRENCH
             return None
         wrench = np.array(wrench, dtype=float)
         reason = self._wrench_problem(wrench)
-        self.external_wrenches[name] = np.zeros(6) if reason else wrench
+        self.external_wrenches[name] = _NO_WRENCH if reason else wrench
         return f"{name}: {reason}" if reason else None
 
     def _wrench_problem(self, wrench: np.ndarray) -> str | None:
@@ -310,7 +315,7 @@ class Retargeter:
         for name in effectors if names is None else names:
             effector = effectors[name]
             self.velocity_commands[name] = _STILL
-            self.external_wrenches[name] = np.zeros(6)
+            self.external_wrenches[name] = _NO_WRENCH
             self.switching.set_normal_force_velocity(name, 0.0)
             if not effector.enabled:
                 self.commands[name] = PoseCommand(effector.target_position.copy(), effector.target_rotation.copy())

@@ -320,6 +320,7 @@ class SeikoQP:
             self._linearizer = Linearizer(self.model, self.effectors, self._layout.variables, self.mass, momentum=bool(self.nb))
             contacts = self._layout.variables.contacts
             self._step_limit = np.concatenate([np.full(self.nb, np.inf), self.v_max, *(c.rate_limits() for c in contacts)])
+            self._step_floor = -self._step_limit
         return self._layout
 
     # --- the step ---------------------------------------------------------------------------
@@ -378,8 +379,7 @@ class SeikoQP:
             return StepResult(False, solution.status, solution.message, solution.iterations, timings)
         # The QP already enforces the joint velocity and wrench rate limits up to its tolerance;
         # clamp so that the integrated state never leaves them by a rounding error.
-        limit = self._step_limit
-        self._x = np.minimum(np.maximum(solution.x, -limit), limit)
+        self._x = np.minimum(np.maximum(solution.x, self._step_floor), self._step_limit)
         return StepResult(True, solution.status, solution.message, solution.iterations, timings)
 
     def integrate(self, dt: float, scale: float = 1.0) -> None:

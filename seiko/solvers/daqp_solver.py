@@ -74,8 +74,7 @@ class DaqpSolver:
         lower[:n], lower[n : n + m_eq], lower[n + m_eq :] = problem.x_lower, problem.b, problem.g_lower
         # ±inf to DAQP's ±1e30, by ufuncs in place (np.clip's wrapper costs more than the work).
         np.minimum(np.maximum(limits, -_INF, out=limits), _INF, out=limits)
-        H = np.ascontiguousarray(problem.P)
-        f = np.ascontiguousarray(problem.c)
+        H, f = problem.P, problem.c  # DAQP's binding makes them C-contiguous float64 if they are not
         # DAQP's update reads A's first row: a problem without rows (a fixed base in plain IK)
         # is set up anew each time, which is cheap there.
         if self._model is None or dims != self._dims or m_eq + m_in == 0:
