@@ -9,7 +9,8 @@ dense task rows in ``A`` (weights ``w``), equality rows, inequality rows — and
 in two parts: ``prepare`` — everything that depends on the state alone (the matrices, ``P``'s
 dense part, the equalities), which a control loop computes right after publishing — and
 ``build`` — the targets, the diagonal terms and the bounds, on the command-to-reference path.
-Buffers are allocated once per layout. The blocks write their rows (and the diagonal tasks and
+Buffers are allocated once per layout, those of the QP it builds included: a ``QPProblem`` is
+valid until the layout's next ``build`` (a solver copies what it keeps). The blocks write their rows (and the diagonal tasks and
 the bounds their values) into the layout's buffers; the stacking arithmetic — ``P``'s dense part,
 then the diagonal terms, ``c``, the intersection of the bounds — is compiled
 (``seiko/_qp_layout.cpp``).
@@ -80,6 +81,8 @@ class QPLayout:
         self._varying_weights = [(task, entries) for task, _, entries in self.diagonal if not task.constant_weights]
         self._varying_bounds = [i for i, (bound, _, _) in enumerate(self.bounds) if not bound.constant]
         self._weights_written = self._bounds_written = False
+        self._P, self._c, self._x_lower, self._x_upper = np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n)
+        self._no_rows = np.zeros((0, n))
 
     @staticmethod
     def _columns(blocks: list[tuple[object, slice]]) -> tuple[list[tuple[object, slice, slice]], np.ndarray]:
@@ -144,13 +147,12 @@ class QPLayout:
             box = (self._box_columns, lower, upper)
         else:
             box = self._no_box
-        n = self.variables.n
-        P, c, x_lower, x_upper = np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n)
+        P, c, x_lower, x_upper = self._P, self._c, self._x_lower, self._x_upper
         assemble_into(self.P, self.A, self.w, self.b, self._diagonal_columns, weights, targets, *box, P, c, x_lower, x_upper)
         if not inequalities:
-            none = np.zeros(0)
-            return QPProblem(P, c, self.A_eq, self.b_eq, np.zeros((0, n)), none, none, x_lower, x_upper, self.A_eq)
-        return QPProblem(P, c, self.A_eq, self.b_eq, self.G, self.lower.copy(), self.upper.copy(), x_lower, x_upper, self.rows)
+            none = self._no_box[1]
+            return QPProblem(P, c, self.A_eq, self.b_eq, self._no_rows, none, none, x_lower, x_upper, self.A_eq)
+        return QPProblem(P, c, self.A_eq, self.b_eq, self.G, self.lower, self.upper, x_lower, x_upper, self.rows)
 
     def active(self, lin: Linearization, solution: QPSolution, tolerance: float = 1e-9) -> list[str]:
         """Names of the rows and bounds the solution's multipliers show active."""

@@ -83,7 +83,7 @@ def test_constant_blocks_are_written_once_per_dt_and_again_when_dt_changes(movin
     layout, lin = seiko.layout, seiko.linearization
     cones = [e for e in layout.inequalities if isinstance(e.block, ContactStability)]
     assert cones and all(e.block.constant_matrix for e in cones)
-    first = layout.build(lin)
+    first_lower = layout.build(lin).x_lower.copy()  # the problem's arrays are the layout's
     for entry in cones:
         columns = lin.variables.of_contact(entry.block.contact.name)
         assert np.array_equal(entry.matrix[:, columns], lin.dt * entry.block.contact.stability_matrix)
@@ -91,7 +91,7 @@ def test_constant_blocks_are_written_once_per_dt_and_again_when_dt_changes(movin
         assert moving.update(0.002).ok
     again = seiko.layout.build(seiko.linearization)
     assert seiko.layout is layout
-    assert not np.array_equal(again.x_lower, first.x_lower)  # the joint position barrier moved
+    assert not np.array_equal(again.x_lower, first_lower)  # the joint position barrier moved
     # The constant parts of the bounds are the same values: the velocity limits still bind every joint.
     joints = lin.variables.joints
     assert np.all(again.x_upper[joints] <= seiko.v_max) and np.all(again.x_lower[joints] >= -seiko.v_max)
