@@ -103,6 +103,10 @@ class Linearizer:
     same equations): kinematics, every effector's Jacobian and placement, the residual and its
     derivative at the contacts' state wrenches (plane wrenches fixed in their frame, point forces
     and the base wrench fixed in the world: §15), ``E`` and the centroidal map.
+
+    Its outputs live in two sets of buffers used in turn: a ``Linearization`` stays valid until
+    the call after the next. A step builds its QP from one while the next step's is prepared
+    into the other; keep a copy of what must outlive that.
     """
 
     def __init__(
@@ -119,29 +123,40 @@ class Linearizer:
         self._kernel = Kernel(model, self._frame_ids)
         for contact, columns in zip(variables.contacts, variables.slices):
             self._kernel.add_contact(self._names.index(contact.name), contact.is_plane, columns.start, contact.contact_rotation)
+        self._outputs = [self._allocate(), self._allocate()]
+        self._turn = 0
 
-    def __call__(self, data: pin.Data, q: np.ndarray, dt: float, base_wrench: np.ndarray | None = None) -> Linearization:
-        """The terms at ``q`` and the contacts' current state wrenches; ``base_wrench`` (world
-        ``[f; τ]``, torque about the base origin) a known external wrench on a floating base."""
+    def _allocate(self) -> tuple[Linearization, tuple[np.ndarray, ...]]:
+        """One set of output buffers: the ``Linearization`` that reads them, and the kernel's
+        arguments that write them (the poses through read-only views of what the kernel writes)."""
         variables, k = self.variables, len(self._names)
         nv = variables.nv
         jacobians, positions, rotations = np.empty((k, 6, nv)), np.empty((k, 3)), np.empty((k, 3, 3))
         r0, E = np.empty(nv), np.empty((nv, variables.n))
         momentum_map, com = np.empty((6, nv)), np.zeros(3)
+        position_view, rotation_view = positions.view(), rotations.view()
+        position_view.flags.writeable = rotation_view.flags.writeable = False
+        poses = {frame: (p, R) for frame, p, R in zip(self._frame_ids, position_view, rotation_view)}
+        lin = Linearization(
+            0.0, _NONE, None, variables, dict(zip(self._names, jacobians)), r0, E,
+            momentum_map if self.momentum else None, com, np.empty((3, nv)) if self.momentum else None, poses,
+        )
+        return lin, (jacobians.reshape(6 * k, nv), positions, rotations.reshape(3 * k, 3), r0, E, momentum_map, com)
+
+    def __call__(self, data: pin.Data, q: np.ndarray, dt: float, base_wrench: np.ndarray | None = None) -> Linearization:
+        """The terms at ``q`` and the contacts' current state wrenches; ``base_wrench`` (world
+        ``[f; τ]``, torque about the base origin) a known external wrench on a floating base."""
+        lin, outputs = self._outputs[self._turn]
+        self._turn ^= 1
+        variables = self.variables
         contacts = variables.contacts
         wrenches = np.concatenate([c.wrench for c in contacts]) if contacts else _NONE
         external = base_wrench if variables.nb and base_wrench is not None else _NONE
-        self._kernel.compute(
-            data, q, wrenches, external, self.momentum, jacobians.reshape(6 * k, nv), positions,
-            rotations.reshape(3 * k, 3), r0, E, momentum_map, com,
-        )
-        positions.flags.writeable = rotations.flags.writeable = False
-        poses = {frame: (p, R) for frame, p, R in zip(self._frame_ids, positions, rotations)}
-        return Linearization(
-            dt, q, data, variables, dict(zip(self._names, jacobians)), r0, E,
-            momentum_map if self.momentum else None, com,
-            momentum_map[:3] / self.mass if self.momentum else None, poses,
-        )
+        self._kernel.compute(data, q, wrenches, external, self.momentum, *outputs)
+        if self.momentum:
+            np.multiply(lin.momentum_map[:3], 1.0 / self.mass, out=lin.com_jacobian)
+        lin.dt, lin.q, lin.data = dt, q, data
+        return lin
 
 
 _NONE = np.zeros(0)

@@ -111,3 +111,21 @@ def test_wrong_sizes_raise_value_errors(talos_preset, talos_robot: Robot):
     with pytest.raises(ValueError, match="base wrench"):
         contacts[0].wrench = np.zeros(6)
         linearizer(model.createData(), q, 0.002, np.zeros(4))
+
+
+def test_a_linearization_stays_valid_through_the_next_call(talos_preset, talos_robot: Robot):
+    """Two sets of buffers in turn: the one a step builds from is not touched while the next
+    state's is prepared; the call after that reuses it (what the docstring promises)."""
+    model = talos_robot.model
+    q, contacts = loaded_state(talos_preset, talos_robot)
+    linearizer = Linearizer(model, {c.name: c for c in contacts}, Variables.of(talos_robot.nv, 6, contacts), talos_robot.mass)
+    first = linearizer(model.createData(), q, 0.002)
+    r0, E, com = first.r0.copy(), first.E.copy(), first.com.copy()
+    moved = pin.integrate(model, q, np.full(model.nv, 0.05))
+    second = linearizer(model.createData(), moved, 0.004)
+    assert second is not first and first.dt == 0.002 and first.q is q
+    assert np.array_equal(first.r0, r0) and np.array_equal(first.E, E) and np.array_equal(first.com, com)
+    assert not np.allclose(second.r0, r0)  # another state: other numbers
+    assert np.allclose(second.com_jacobian, pin.jacobianCenterOfMass(model, model.createData(), moved), atol=1e-9)
+    third = linearizer(model.createData(), q, 0.002)
+    assert third is first and np.allclose(third.r0, r0, atol=1e-12)
