@@ -393,12 +393,13 @@ class SeikoQP:
             return  # nothing solved since the contact set changed
         x = self._x * scale if scale != 1.0 else self._x
         self.v = x[: self.nv].copy()
-        self.q = pin.integrate(self.model, self.q, dt * self.v)
+        step = dt * x  # dt·[v; λ̇]
+        self.q = pin.integrate(self.model, self.q, step[: self.nv])
         joints = self.q[self.robot.nq_base :]
         np.minimum(np.maximum(joints, self.q_lower, out=joints), self.q_upper, out=joints)
         for contact, columns in zip(layout.variables.contacts, layout.variables.slices):
-            contact.wrench += dt * x[columns]
-        self.tau = lin.r0_joint + dt * (lin.E_joint @ x)
+            contact.wrench += step[columns]
+        self.tau = lin.r0_joint + lin.E_joint @ step
 
     def state_is_finite(self) -> bool:
         """Whether q, v, τ and every contact wrench are finite numbers."""

@@ -70,8 +70,8 @@ class DaqpSolver:
             rows[:m_eq] = problem.A
             rows[m_eq:] = problem.G
         upper, lower = limits
-        upper[:n], upper[n : n + m_eq], upper[n + m_eq :] = problem.x_upper, problem.b, problem.g_upper
-        lower[:n], lower[n : n + m_eq], lower[n + m_eq :] = problem.x_lower, problem.b, problem.g_lower
+        np.concatenate((problem.x_upper, problem.b, problem.g_upper), out=upper)
+        np.concatenate((problem.x_lower, problem.b, problem.g_lower), out=lower)
         # ±inf to DAQP's ±1e30, by ufuncs in place (np.clip's wrapper costs more than the work).
         np.minimum(np.maximum(limits, -_INF, out=limits), _INF, out=limits)
         H, f = problem.P, problem.c  # DAQP's binding makes them C-contiguous float64 if they are not
