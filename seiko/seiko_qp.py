@@ -399,7 +399,7 @@ class SeikoQP:
         np.minimum(np.maximum(joints, self.q_lower, out=joints), self.q_upper, out=joints)
         for contact, columns in zip(layout.variables.contacts, layout.variables.slices):
             contact.wrench += step[columns]
-        self.tau = lin.r0_joint + lin.E_joint @ step
+        self.tau = lin.r0_joint + lin.E_joint.dot(step)
 
     def state_is_finite(self) -> bool:
         """Whether q, v, τ and every contact wrench are finite numbers."""

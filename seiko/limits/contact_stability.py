@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from seiko.contact import EffectorState
 from seiko.limits.limit import Inequality
@@ -22,6 +21,7 @@ class ContactStability(Inequality):
     def __init__(self, contact: EffectorState) -> None:
         self.contact = contact
         self.name = contact.name
+        self._negated = -contact.stability_matrix
 
     def rows(self, variables: Variables) -> int:
         return self.contact.stability_matrix.shape[0]
@@ -31,8 +31,9 @@ class ContactStability(Inequality):
 
     def bounds(self, lin: Linearization, lower, upper) -> None:
         contact = self.contact
-        # lower = −M λ in place, then its first (normal force) row moved into [f_min, f_max].
-        np.negative(np.matmul(contact.stability_matrix, contact.wrench, out=lower), out=lower)
+        # lower = −M λ in place (ndarray.dot: a third of np.matmul's call cost at this size),
+        # then its first (normal force) row moved into [f_min, f_max].
+        self._negated.dot(contact.wrench, out=lower)
         upper.fill(math.inf)
         normal = lower[0]
         upper[0] = contact.normal_force_max + normal

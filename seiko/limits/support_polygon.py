@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from seiko.limits.limit import Inequality
 from seiko.linearization import Linearization, Variables
 from seiko.support import SupportPolygon
@@ -28,7 +26,7 @@ class SupportPolygonLimit(Inequality):
         return len(self.polygon.b)
 
     def matrix(self, lin: Linearization, out) -> None:
-        np.matmul(self.polygon.A, lin.com_jacobian[:2], out=out[:, : lin.variables.nv])
+        out[:, : lin.variables.nv] = self.polygon.A.dot(lin.com_jacobian[:2])
 
     def bounds(self, lin: Linearization, lower, upper) -> None:
         rate = self.gain / lin.dt

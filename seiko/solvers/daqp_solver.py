@@ -117,8 +117,8 @@ class DaqpSolver:
 
     def _accurate(self, problem: QPProblem, x: np.ndarray) -> bool:
         """``x`` finite and the equalities met within ``equality_tolerance``."""
-        residual = np.matmul(problem.A, x, out=self._residual)
-        np.subtract(residual, problem.b, out=residual)
+        residual = problem.A.dot(x, out=self._residual)  # ndarray.dot: cheaper calls than np.matmul
+        residual -= problem.b
         # Sums of squares: NaN and ±inf propagate (an overflow errs safe), and fail the comparison.
         return math.isfinite(x.dot(x)) and residual.dot(residual) <= self.equality_tolerance**2
 
