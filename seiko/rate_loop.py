@@ -4,8 +4,11 @@
 it (the OS wakes threads late by tens to hundreds of microseconds: p50 64 µs, p99 290 µs under
 SCHED_FIFO on the 2-core build VM), then spins — yielding the GIL on every turn, so that the
 process's other threads (Zenoh callbacks) are not held up by the spin. The spin buys low jitter
-with CPU (``spin`` × rate of a core: 15 % at 500 Hz); ``spin = 0`` gives that core back to the
-machine's other work. A tick that ends after
+with CPU (``spin`` × rate of a core: 15 % at 0.3 ms and 500 Hz), and only on a core of its own:
+under SCHED_FIFO it also keeps the machine's other threads — the network's that deliver the
+commands — off that core. So the default is 0 (sleep to the deadline): on the 2-core build VM,
+six demo pairs gave an end-to-end p99 of 1.5–3.6 ms without the spin against 3.2–5.2 ms with
+0.3 ms of it, loop jitter p99 ≤ 0.16 ms either way. A tick that ends after
 its deadline is an *overrun*: it is counted and the late tick runs at once, but instead of
 firing a burst of late ticks to catch up, the next tick goes back to the schedule's grid (the
 first grid point at least half a period away), so the loop keeps its phase. While sleeping, ``wait`` can call a ``poll`` function
@@ -31,7 +34,7 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-SPIN = 0.0003  # s before the deadline at which sleeping stops and spinning starts (default)
+SPIN = 0.0  # s before the deadline at which sleeping stops and spinning starts (default: none)
 
 
 class RateLoop:

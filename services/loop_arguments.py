@@ -1,13 +1,15 @@
 """Command-line options of the processes that run a fixed-rate loop (``seiko robot``, ``seiko adapter``):
 its real-time priority and how long it busy-waits before each tick (``seiko.rate_loop``).
 
-On a robot computer both defaults are what the loop wants: SCHED_FIFO, and a short spin before
-each deadline. On a machine shared with other work (a CI runner, a laptop running several stacks
-at once) the same defaults starve everything else: a Talos robot service at 500 Hz keeps most of
-a core busy, and under SCHED_FIFO that core is lost to every normally scheduled process,
-the other stacks' drivers and clients among them. ``SEIKO_REALTIME=0`` in the environment makes
-both defaults "off" (normal scheduling, no spin) for every process started with it, ``seiko up``'s
-children included; an explicit ``--priority`` or ``--spin-us`` still wins.
+On a robot computer the default is what the loop wants: SCHED_FIFO, sleeping to each deadline;
+on a core of its own (``isolcpus``), ``--spin-us 300`` also trims the timer's oversleep (a spin
+on a shared core keeps the network threads off it: ``seiko.rate_loop``). On a machine shared
+with other work (a CI runner, a laptop running several stacks at once) real-time priority starves
+everything else: a Talos robot service at 500 Hz keeps much of a core busy, and under SCHED_FIFO
+that time is lost to every normally scheduled process, the other stacks' drivers and clients
+among them. ``SEIKO_REALTIME=0`` in the environment makes the loops run at normal priority (and
+never spin) in every process started with it, ``seiko up``'s children included; an explicit
+``--priority`` or ``--spin-us`` still wins.
 """
 
 from __future__ import annotations
@@ -26,9 +28,9 @@ def realtime_wanted() -> bool:
 
 
 def add_loop_arguments(parser: argparse.ArgumentParser, priority: int, below: str = "") -> None:
-    """``--priority`` (default ``priority``; ``below``: what it stays under, for the help) and
-    ``--spin-us`` (as ``args.spin``, in seconds: what ``RateLoop`` takes); both default to 0 under
-    ``SEIKO_REALTIME=0``."""
+    """``--priority`` (default ``priority``, 0 under ``SEIKO_REALTIME=0``; ``below``: what it stays
+    under, for the help) and ``--spin-us`` (as ``args.spin``, in seconds: what ``RateLoop`` takes;
+    default ``SPIN``, none)."""
     realtime = realtime_wanted()
     priority_default, spin_default = (priority, SPIN) if realtime else (0, 0.0)
     off = "" if realtime else f"; {REALTIME_VARIABLE}=0 is set: 0"
@@ -36,6 +38,5 @@ def add_loop_arguments(parser: argparse.ArgumentParser, priority: int, below: st
                         help="SCHED_FIFO priority of the loop, 1..99, where permitted (0: normal scheduling; "
                              f"default: {priority}{', below ' + below if below else ''}{off})")
     parser.add_argument("--spin-us", dest="spin", type=lambda us: float(us) * 1e-6, default=spin_default, metavar="US",
-                        help="busy-wait this long before each tick instead of sleeping: lower jitter for CPU "
-                             f"(default: {SPIN * 1e6:.0f}{off}; 0 on a machine shared with other work, "
-                             f"or {REALTIME_VARIABLE}=0 for both options)")
+                        help="busy-wait this long before each tick instead of sleeping: lower jitter for CPU, "
+                             f"on a core of its own only (default: {SPIN * 1e6:.0f}; e.g. 300 with isolcpus)")

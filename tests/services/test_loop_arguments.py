@@ -16,10 +16,11 @@ def parse(*argv: str) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def test_by_default_the_loop_is_real_time_and_spins(monkeypatch):
+def test_by_default_the_loop_is_real_time_and_sleeps_to_its_deadlines(monkeypatch):
     monkeypatch.delenv("SEIKO_REALTIME", raising=False)
     args = parse()
-    assert (args.priority, args.spin) == (50, SPIN)
+    assert (args.priority, args.spin) == (50, SPIN) and SPIN == 0.0
+    assert parse("--spin-us", "300").spin == pytest.approx(300e-6)  # on a core of its own
 
 
 @pytest.mark.parametrize("value", ["0", "off", "No", "false"])
