@@ -64,7 +64,8 @@ class QPLayout:
         self.tasks = self._place(tasks, sizes[0], self.A, self.b)
         self.equalities = self._place(equalities, sizes[1], self.A_eq, self.b_eq)
         self.inequalities = self._place(inequalities, sizes[2], self.G, self.lower, self.upper)
-        # Rows whose matrix depends on dt alone are written at the first state of each dt.
+        # What depends on dt and the contact set alone (constant rows, weights and bounds) is
+        # written at the first state of each dt; the rest at every state, or every build.
         self._state_inequalities = [e for e in self.inequalities if not e.block.constant_matrix]
         self._constant_inequalities = [e for e in self.inequalities if e.block.constant_matrix]
         self._constants_dt: float | None = None
@@ -76,11 +77,14 @@ class QPLayout:
         self._box_values = np.zeros((2, self._box_columns.size))  # lower, upper
         self._no_box = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
         self.names = [name for entry in self.inequalities for name in entry.block.names(variables)]
-        self._box: list[tuple[Bound, slice, np.ndarray, np.ndarray]] = []  # the last build's bounds
-        # Values that depend on the contact set alone are written at the first build only.
+        # The bounds' values, as the last build (the constant ones: the last prepare) wrote them.
+        self._box: list[tuple[Bound, slice, np.ndarray | None, np.ndarray | None]] = [
+            (bound, columns, None, None) for bound, columns, _ in self.bounds
+        ]
+        self._constant_weights = [(task, entries) for task, _, entries in self.diagonal if task.constant_weights]
         self._varying_weights = [(task, entries) for task, _, entries in self.diagonal if not task.constant_weights]
+        self._constant_bounds = [i for i, (bound, _, _) in enumerate(self.bounds) if bound.constant]
         self._varying_bounds = [i for i, (bound, _, _) in enumerate(self.bounds) if not bound.constant]
-        self._weights_written = self._bounds_written = False
         self._P, self._c, self._x_lower, self._x_upper = np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n)
         self._no_rows = np.zeros((0, n))
 
@@ -107,7 +111,8 @@ class QPLayout:
         return placed
 
     def prepare(self, lin: Linearization) -> None:
-        """Matrices, the dense Hessian and the equalities at ``lin``'s state."""
+        """Matrices, the dense Hessian and the equalities at ``lin``'s state (and, at a new dt, what
+        depends on dt and the contact set alone)."""
         for entry in self.tasks:
             entry.block.matrix(lin, entry.matrix)
         gram_into(self.A, self.w, self.P)
@@ -117,34 +122,36 @@ class QPLayout:
         if self._constants_dt != lin.dt:
             for entry in self._constant_inequalities:
                 entry.block.matrix(lin, entry.matrix)
+            for task, entries in self._constant_weights:
+                self._diagonal_values[0][entries] = task.weights(lin)
+            self._write_bounds(lin, self._constant_bounds)
             self._constants_dt = lin.dt
         for entry in self._state_inequalities:
             entry.block.matrix(lin, entry.matrix)
+
+    def _write_bounds(self, lin: Linearization, indices: list[int]) -> None:
+        """The values of the bounds at ``indices`` into the flat buffers, kept for ``active``."""
+        lower, upper = self._box_values
+        for i in indices:
+            bound, columns, entries = self.bounds[i]
+            bound_lower, bound_upper = bound.bounds(lin)
+            lower[entries], upper[entries] = bound_lower, bound_upper
+            self._box[i] = (bound, columns, bound_lower, bound_upper)
 
     def build(self, lin: Linearization, inequalities: bool = True) -> QPProblem:
         """The QP at the current targets (``prepare`` done for this state)."""
         for entry in self.tasks:
             entry.block.target(lin, entry.vector)
         weights, targets = self._diagonal_values
-        varying = self._varying_weights if self._weights_written else [(t, e) for t, _, e in self.diagonal]
-        for task, entries in varying:
+        for task, entries in self._varying_weights:
             weights[entries] = task.weights(lin)
-        self._weights_written = True
         for task, _, entries in self.diagonal:
             targets[entries] = task.target(lin)
         if inequalities:
             for entry in self.inequalities:
                 entry.block.bounds(lin, entry.vector, entry.upper)
-            lower, upper = self._box_values
-            if not self._bounds_written:
-                self._box = [(bound, columns, None, None) for bound, columns, _ in self.bounds]
-            for i in self._varying_bounds if self._bounds_written else range(len(self.bounds)):
-                bound, columns, entries = self.bounds[i]
-                bound_lower, bound_upper = bound.bounds(lin)
-                lower[entries], upper[entries] = bound_lower, bound_upper
-                self._box[i] = (bound, columns, bound_lower, bound_upper)
-            self._bounds_written = True
-            box = (self._box_columns, lower, upper)
+            self._write_bounds(lin, self._varying_bounds)
+            box = (self._box_columns, *self._box_values)
         else:
             box = self._no_box
         P, c, x_lower, x_upper = self._P, self._c, self._x_lower, self._x_upper
