@@ -52,8 +52,7 @@ class SupportPolygon:
         if not self._edges:
             return -math.inf
         # In floats: the feasibility check asks it every tick, of a polygon of a few edges.
-        x, y = float(point[0]), float(point[1])
-        return min(b - (ax * x + ay * y) for b, ax, ay in self._edges)
+        return min(self.rooms(point))
 
     def inradius(self) -> float:
         """The largest margin any point can have (m): the radius of the largest inscribed disc.

@@ -32,11 +32,10 @@ def add_loop_arguments(parser: argparse.ArgumentParser, priority: int, below: st
     under, for the help) and ``--spin-us`` (as ``args.spin``, in seconds: what ``RateLoop`` takes;
     default ``SPIN``, none)."""
     realtime = realtime_wanted()
-    priority_default, spin_default = (priority, SPIN) if realtime else (0, 0.0)
     off = "" if realtime else f"; {REALTIME_VARIABLE}=0 is set: 0"
-    parser.add_argument("--priority", type=int, default=priority_default, metavar="P",
+    parser.add_argument("--priority", type=int, default=priority if realtime else 0, metavar="P",
                         help="SCHED_FIFO priority of the loop, 1..99, where permitted (0: normal scheduling; "
                              f"default: {priority}{', below ' + below if below else ''}{off})")
-    parser.add_argument("--spin-us", dest="spin", type=lambda us: float(us) * 1e-6, default=spin_default, metavar="US",
+    parser.add_argument("--spin-us", dest="spin", type=lambda us: float(us) * 1e-6, default=SPIN, metavar="US",
                         help="busy-wait this long before each tick instead of sleeping: lower jitter for CPU, "
                              f"on a core of its own only (default: {SPIN * 1e6:.0f}; e.g. 300 with isolcpus)")
